@@ -24,7 +24,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("outputs/bench"))
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    ap.add_argument("--only", default=None, help="only cases whose group or name contains this")
+    ap.add_argument("--only", default=None, help="only cases whose group, case function or case name contains this")
     a = ap.parse_args()
     rows = run_all(Options(repeat=a.repeat, quick=a.quick, only=a.only), a.out)
     text = table(rows)

@@ -110,10 +110,10 @@ def run_all(opts: Options, out: Path, echo=print) -> list[Row]:
     rows: list[Row] = []
     out.mkdir(parents=True, exist_ok=True)
     for group, fn in CASES:
-        if opts.only and opts.only not in group:
+        if opts.only and opts.only not in group and opts.only not in fn.__name__:
             continue
         for run in fn(opts):
-            if opts.only and opts.only not in group and opts.only not in run.case:
+            if opts.only and opts.only not in group and opts.only not in fn.__name__ and opts.only not in run.case:
                 continue
             if run.fn is None:  # a row measured elsewhere (e.g. compile time in a subprocess)
                 row = Row(run.case, run.impl, run.n, run.m, run.d, run.band, **run.extra.pop("timing"),

@@ -45,6 +45,50 @@ def naive_sweep(X, k_max):
     return int(np.argmin(bics)) + 1
 
 
+def _alignment(t, al):
+    from stages.types import Alignment
+
+    return Alignment(kind="cartesian", channels=("x", "y"), units=("m", "m"), names=tuple(map(str, range(len(al)))),
+                     reference="first", reference_demo="0", time=t, ref_values=al[0], aligned=al,
+                     warped_time=np.tile(t, (len(al), 1)), paths=(), costs=np.zeros(len(al)),
+                     distances=np.zeros((len(al), len(al))))
+
+
+@case("synthesis")
+def bic_all_shapes_cases(opts):
+    """The K rule on every LASA shape: chosen K and its held-out GMR error over the best K's in 1..30
+    (and what ESS-BIC would have chosen). One timed pass over all shapes; no peer (the naive sweep's
+    time is measured on Sine above)."""
+    from stages import bic_select
+    from stages.ingest.readers import lasa_shapes
+    from stages.schema import BicSelectParams
+
+    shapes = lasa_shapes()[:4] if opts.quick else lasa_shapes()
+    data = {s: _alignment(*_aligned(s)) for s in shapes}
+    per = {}
+
+    def sweep():
+        for s, A in data.items():
+            per[s] = bic_select.run(A, params=BicSelectParams())[1]
+
+    t0 = time.perf_counter()
+    sweep()
+    dt = time.perf_counter() - t0
+    ratio = {s: m["held_out"]["chosen_over_best_rmse"] for s, m in per.items()}
+    ess = {s: m["held_out"]["ess_k_over_best_rmse"] for s, m in per.items()}
+    ks = {s: m["summary"]["chosen_k"] for s, m in per.items()}
+    extra = {"timing": {"median_s": dt, "min_s": dt, "max_s": dt},
+             "chosen_k": ks, "chosen_k_range": [min(ks.values()), max(ks.values())],
+             "chosen_k_median": float(np.median(list(ks.values()))),
+             "held_out_ratio_median": float(np.median(list(ratio.values()))),
+             "held_out_ratio_worst": max(ratio.values()), "worst_shape": max(ratio, key=ratio.get),
+             "shapes_within_5pct": sum(r <= 1.05 for r in ratio.values()),
+             "ess_bic_shapes_within_5pct": sum(r <= 1.05 for r in ess.values()),
+             "ess_bic_ratio_median": float(np.median(list(ess.values()))),
+             "in_sample_ratio_median": float(np.median([m["chosen_over_best_rmse"] for m in per.values()]))}
+    yield Run("bic_rule_all_lasa_shapes", "ours (rule cv, K = 1..30)", None, n=len(shapes), m=0, d=3, extra=extra)
+
+
 @case("synthesis")
 def bic_cases(opts):
     from stages import bic_select
@@ -54,15 +98,12 @@ def bic_cases(opts):
 
     t, al = _aligned()
     X = data_matrix(t, al)
-    A = Alignment(kind="cartesian", channels=("x", "y"), units=("m", "m"), names=tuple(map(str, range(len(al)))),
-                  reference="first", reference_demo="0", time=t, ref_values=al[0], aligned=al,
-                  warped_time=np.tile(t, (len(al), 1)), paths=(), costs=np.zeros(len(al)),
-                  distances=np.zeros((len(al), len(al))))
+    A = _alignment(t, al)
     out, metrics = bic_select.run(A, params=BicSelectParams())
     b = out["bic"]
-    extra = {"chosen_k": b.chosen_k, "naive_k_same_fits": metrics["summary"]["naive_k"],
-             "rmse_chosen_m": metrics["gmr_rmse_at_chosen_k"], "best": metrics["best_gmr_rmse"],
-             "chosen_over_best_rmse": metrics["chosen_over_best_rmse"]}
+    extra = {"chosen_k": b.chosen_k, "rule": b.rule_used, "naive_k_same_fits": metrics["summary"]["naive_k"],
+             "ess_k_same_fits": metrics["summary"]["ess_k"], "held_out": metrics["held_out"],
+             "in_sample_rmse_chosen_m": metrics["gmr_rmse_at_chosen_k"], "in_sample_best": metrics["best_gmr_rmse"]}
     common = dict(n=len(X), m=0, d=X.shape[1])
     yield Run("bic_sweep_K1-30_lasa_sine", "ours", lambda: bic_select.run(A, params=BicSelectParams()), repeat=3,
               extra=extra, **common)

@@ -45,13 +45,13 @@ PIPELINE = PipelineSpec(
         ),
         StageSpec(
             name="bic_select",
-            version=1,
+            version=2,
             func="stages.bic_select:run",
             inputs=("alignment",),
             outputs={"bic": "stages.types:BicSelection"},
             record="stages.bic_select.view:record",
             code=("stages.bic_select", "stages.gmm_gmr", "stages.types", "stages.schema"),
-            description="aligned demos -> BIC over K (naive and effective-sample-size), chosen K",
+            description="aligned demos -> BIC over K (naive, effective sample size), held-out likelihood, chosen K",
         ),
         StageSpec(
             name="gmm_gmr",

@@ -168,8 +168,9 @@ class BicSelectParams(_Model):
 
     k_min: int = Field(1, ge=1, le=200)
     k_max: int = Field(30, ge=1, le=200)
-    rule: Literal["ess", "naive"] = Field("ess", description="ess: BIC with the effective sample size; "
-                                          "naive: every sample counted as independent")
+    rule: Literal["cv", "ess", "naive"] = Field("cv", description="cv: the K of greatest leave-one-demo-out "
+                                                "held-out log-likelihood; ess: least BIC with the effective "
+                                                "sample size; naive: least BIC, every sample independent")
     samples_per_demo: int = Field(100, ge=10, le=100000, description="the fits use every k-th sample so "
                                   "that about this many remain per demo (smooth demos carry far fewer "
                                   "effective samples; see n_effective in the manifest)")
@@ -211,8 +212,11 @@ class DmpParams(_Model):
     ridge: float = Field(1e-8, ge=0)
     control_rate_hz: float = Field(100.0, gt=0, le=10000, description="output sample rate")
     substeps: int = Field(10, ge=1, le=1000, description="integration steps per output sample")
-    settle: float = Field(0.0, ge=0, le=5, description="the rollout runs this fraction of tau past the "
-                          "demonstrated duration (demos that end still moving overshoot the goal first)")
+    settle: float = Field(0.5, ge=0, le=5, description="the rollout runs this fraction of tau past the "
+                          "demonstrated duration, where the forcing term fades out and the system comes "
+                          "to rest on the goal (a demo, or a GMR mean, that ends still moving "
+                          "overshoots first: ~0.2 rad from 0.7 rad/s on the KUKA shake; 0.5 settles it to "
+                          "1e-5)")
     clearance: float = Field(0.02, ge=0, description="distance (m) kept from obstacle surfaces")
     steering_gain: float = Field(300.0, ge=0, description="gamma of the Hoffmann 2009 steering term")
     steering_beta: float = Field(6.37, ge=0, description="beta of the steering term (rad^-1)")

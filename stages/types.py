@@ -181,15 +181,21 @@ def _arrays_dataclass(cls):
 @_arrays_dataclass
 @dataclass(frozen=True)
 class BicSelection:
-    """BIC over K (paper eq 31), naive and with the effective sample size; the chosen K."""
+    """BIC over K (paper eq 31), naive and with the effective sample size; the leave-one-demo-out
+    held-out log-likelihood per sample (mean over folds and its standard error) and held-out GMR RMSE
+    (NaN when not computed); the chosen K and the rule that chose it."""
 
     ks: np.ndarray
     bic_naive: np.ndarray
     bic_ess: np.ndarray
     loglik: np.ndarray
     gmr_rmse: np.ndarray
+    cv_loglik: np.ndarray
+    cv_loglik_se: np.ndarray
+    cv_rmse: np.ndarray
     chosen_k: int
     rule: str
+    rule_used: str
     n_samples: int
     n_effective: float
     tau: float

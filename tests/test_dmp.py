@@ -32,7 +32,24 @@ def test_reproduces_its_demo_and_reaches_the_goal(encoding):
     err = np.sqrt(np.mean(np.sum((interp(r, t) - x) ** 2, axis=1)))
     assert err < (1e-4 if encoding == "rbf" else 1e-3)
     assert np.linalg.norm(r.x[-1] - x[-1]) < 1e-3
-    assert r.time[-1] == pytest.approx(t[-1])
+    assert r.time[-1] == pytest.approx(t[-1] * (1 + p.settle))
+
+
+def test_a_demo_that_ends_moving_comes_to_rest_on_its_goal():
+    t = np.linspace(0, 3.0, 600)
+    x = np.c_[0.2 * np.sin(1.2 * t), 0.1 * t]  # still moving at the end: 0.17 and 0.1 m/s
+    p = DmpParams(control_rate_hz=200)
+    prim = Primitive.from_trajectory(t, x, p)
+    r = prim.generate()
+    i = int(round(t[-1] * 200))
+    assert r.time[i] == pytest.approx(t[-1])
+    assert np.linalg.norm(r.v[i]) > 0.1  # it follows the demo up to its end...
+    assert np.linalg.norm(r.x[-1] - x[-1]) < 1e-4 and np.linalg.norm(r.v[-1]) < 1e-3  # ...then stops on g
+    # the forcing term hands over continuously: no jump in acceleration at the demo's end
+    jumps = np.linalg.norm(np.diff(r.a, axis=0), axis=1)
+    assert jumps[i - 1: i + 1].max() < 5 * np.median(jumps[i - 20: i - 2]) + 1e-9
+    short = Primitive.from_trajectory(t, x, DmpParams(control_rate_hz=200, settle=0.0)).generate()
+    assert short.time[-1] == pytest.approx(t[-1]) and np.linalg.norm(short.x[-1] - x[-1]) < 2e-3
 
 
 def test_five_times_faster_is_the_same_path_in_a_fifth_of_the_time():

@@ -118,8 +118,65 @@ def test_bic_stage_on_lasa(lasa_run):
     assert b.n_effective < b.n_samples / 10  # smooth trajectories: far fewer effective samples
     naive_k = int(b.ks[np.argmin(b.bic_naive)])
     assert naive_k >= 25  # the naive sweep runs to the top of the range, as reported
-    assert b.chosen_k == int(b.ks[np.argmin(b.bic_ess)]) and b.chosen_k < naive_k
-    assert np.all(np.isfinite(b.gmr_rmse))
+    ess_k = int(b.ks[np.argmin(b.bic_ess)])
+    assert ess_k < naive_k
+    assert np.all(np.isfinite(b.gmr_rmse)) and np.all(np.isfinite(b.cv_rmse))
+    # the default rule: the K of greatest held-out log-likelihood, well inside the range, whose held-out
+    # GMR error is within 5 % of the best K's
+    assert b.rule_used == "cv" and b.chosen_k == int(b.ks[np.argmax(b.cv_loglik)])
+    assert 5 <= b.chosen_k <= 25
+    i = list(b.ks).index(b.chosen_k)
+    assert b.cv_rmse[i] <= 1.05 * b.cv_rmse.min()
+    assert b.cv_rmse[list(b.ks).index(ess_k)] > 1.05 * b.cv_rmse.min()  # what ESS-BIC alone would give
+    assert np.all(b.cv_loglik_se > 0)
+
+
+def _alignment(aligned, time):
+    from stages.types import Alignment
+
+    n, L, C = aligned.shape
+    return Alignment(kind="cartesian", channels=("x", "y")[:C], units=("m",) * C, names=tuple(map(str, range(n))),
+                     reference="first", reference_demo="0", time=time, ref_values=aligned[0], aligned=aligned,
+                     warped_time=np.tile(time, (n, 1)), paths=(), costs=np.zeros(n), distances=np.zeros((n, n)))
+
+
+def test_held_out_scores_see_an_outlier_demo():
+    from stages.bic_select import held_out
+    from stages.gmm_gmr.mixture import data_matrix, fit_time_em
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 2, 200)
+    base = np.c_[np.sin(3 * t), np.cos(2 * t)] * 0.1
+    demos = np.stack([base + 0.002 * rng.normal(size=base.shape) for _ in range(6)])
+    demos[4] += 0.05  # 5 cm away from the others
+    fit = fit_time_em(data_matrix(t, demos, 2), 6, reg=1e-6)[:3]
+    ll, rmse = held_out(t, demos, 2, fit, reg=1e-6)
+    others = np.delete(np.arange(6), 4)
+    # the fold without demo 4 regresses the others' mean: demo 4 is 5 cm off in x and y; each other
+    # fold's mean has demo 4 in it, 1/5 of its offset
+    np.testing.assert_allclose(rmse[4], 0.05 * np.sqrt(2), rtol=0.05)
+    np.testing.assert_allclose(rmse[others], 0.01 * np.sqrt(2), rtol=0.1)
+    assert ll[4] < ll[others].min()
+
+
+def test_bic_rules_and_single_demo_fallback():
+    from stages import bic_select
+    from stages.schema import BicSelectParams
+
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 2, 300)
+    demos = np.stack([np.c_[np.sin(3 * t), np.cos(2 * t)] * 0.1 + 0.003 * rng.normal(size=(300, 2))
+                      for _ in range(4)])
+    for rule, pick in (("ess", lambda b: np.argmin(b.bic_ess)), ("naive", lambda b: np.argmin(b.bic_naive)),
+                       ("cv", lambda b: np.argmax(b.cv_loglik))):
+        out, m = bic_select.run(_alignment(demos, t), params=BicSelectParams(rule=rule, k_max=12))
+        b = out["bic"]
+        assert b.rule_used == rule and b.chosen_k == int(b.ks[pick(b)]) == m["summary"]["chosen_k"]
+        assert np.isfinite(b.cv_rmse).all() == (rule == "cv")
+    out, m = bic_select.run(_alignment(demos[:1], t), params=BicSelectParams(k_max=12))
+    b = out["bic"]
+    assert b.rule == "cv" and b.rule_used == "ess" and b.chosen_k == int(b.ks[np.argmin(b.bic_ess)])
+    assert "held_out" not in m
 
 
 def test_gmm_gmr_stage_on_lasa(lasa_run):

@@ -1,30 +1,66 @@
 """Stage ``bic_select``: BIC (paper eq 31) over K for a GMM of the aligned demos, and the chosen K.
 
-Why a correction: 7 demos x 1000 samples of smooth trajectories are not 7000 independent samples, so
-the naive BIC's penalty ``n_p log(n)`` is far too weak against the likelihood gain and the sweep keeps
-choosing K at the top of the range. With the effective sample size ``n_eff = n / tau`` (tau the
-integrated autocorrelation time of the demos' residuals about their mean, Geyer's initial positive
-sequence), the log-likelihood counts ``n_eff / n`` of its samples and the penalty is
-``n_p log(n_eff)``:
+Three curves come from the same fits, and ``rule`` says which one chooses:
 
-    BIC_ess(K) = -2 (n_eff / n) L(K) + n_p(K) log(n_eff)
+- ``naive``: eq 31 as printed, ``BIC(K) = -2 L(K) + n_p(K) log(n)`` with every sample counted as
+  independent. 7 demos x 1000 samples of smooth trajectories are not 7000 independent samples: the penalty
+  is far too weak against the likelihood gain and the sweep runs to the top of the range (K = 30 on Sine).
+- ``ess``: the same with the effective sample size ``n_eff = n / tau`` (tau the integrated
+  autocorrelation time of the demos' residuals about their mean, Geyer's initial positive sequence):
+  ``BIC_ess(K) = -2 (n_eff / n) L(K) + n_p(K) log(n_eff)``. It over-corrects: the residuals about the
+  mean are slow, whole-demo deviations (tau = 100-300 samples on LASA), so n_eff is a few dozen and the
+  choice falls to K = 3-7, whose GMR misses held-out demos by 5-70 % more than the best K does.
+- ``cv`` (default): the demonstrations, not the samples, are the independent units, so the correction
+  is made on them: leave-one-demo-out cross-validation. For each K the GMM fitted to all demos is refitted
+  (warm-started EM) without demo d, and the held-out demo's mean log-likelihood per sample is scored; the
+  chosen K maximises its mean over the folds. This is the predictive score that BIC approximates for
+  independent samples (both estimate the expected log-likelihood of new data), measured instead of assumed.
+  Measured on all 30 LASA shapes: K = 3-27 (median 13) and the chosen K's held-out GMR error is within
+  0.0-4.1 % of the best K's in 1..30 (``bench``; see the README).
 
-The chosen K is the minimiser of the curve the ``rule`` names (ties to the smaller K).
+Ties go to the smaller K. With a single demonstration there is nothing to hold out: ``cv`` falls back
+to ``ess`` (``rule_used`` in the output and the manifest says so).
+
+The GMR reproduction error is reported two ways per K: in-sample (``gmr_rmse``: the GMR of the fit to
+all demos against the demos' mean, which keeps falling with K) and held out (``cv_rmse``: the GMR of
+each fold's fit against the demo it did not see, which flattens once the shape is captured and is the
+quantity "within 5 % of the best K" is judged on).
 
 Speed: the fits use every k-th sample (about ``samples_per_demo`` per demo; the likelihood is scaled
 back to all samples), a time-based initialisation (K equal time slices, next to the optimum on
-trajectory data) and an EM vectorised over components (``stages.gmm_gmr.em``); both curves come from
-the same fits.
+trajectory data) and an EM vectorised over components (``stages.gmm_gmr.em``).
 """
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
+from stages.gmm_gmr.em import em, mean_log_likelihood
 from stages.gmm_gmr.gmr import gmr
 from stages.gmm_gmr.mixture import bic, data_matrix, fit_time_em, integrated_autocorrelation_time
 from stages.schema import BicSelectParams
 from stages.types import Alignment, BicSelection
+
+
+def held_out(time, aligned, stride, fit, *, reg: float):
+    """Leave-one-demo-out scores of a GMM fit ``(w, mu, S)`` to all demos: per fold, EM warm-started
+    from it on the other demos, then the held-out demo's mean log-likelihood per sample and its GMR
+    RMSE, both at the fit's stride. Returns two arrays of shape (n_demos,)."""
+    n_demos, _, C = aligned.shape
+    out_idx = list(range(1, C + 1))
+    ts = np.asarray(time)[::stride]
+    ll, sq = np.empty(n_demos), np.empty(n_demos)
+    for d in range(n_demos):
+        rest = data_matrix(time, np.delete(aligned, d, axis=0), stride)
+        w, mu, S, _ = em(rest, *fit, reg=reg)
+        x = aligned[d, ::stride]
+        m, _, _ = gmr(w, mu, S, ts, [0], out_idx)
+        ll[d] = mean_log_likelihood(np.c_[ts, x], w, mu, S)
+        sq[d] = np.mean(np.sum((m - x) ** 2, axis=1))
+    return ll, np.sqrt(sq)
 
 
 def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
@@ -38,31 +74,54 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
     tau = integrated_autocorrelation_time(al.aligned - mean) if n_demos > 1 else \
         integrated_autocorrelation_time(np.diff(al.aligned, axis=1))
     n_eff = max(n / tau, 2.0)
-    ks, naive, ess, ll, err = [], [], [], [], []
-    track = ctx.track if ctx is not None else (lambda it, *a, **k: it)
-    for K in track(range(params.k_min, params.k_max + 1), "BIC sweep"):
-        if K > len(Xs):
-            break
+    rule_used = params.rule if (params.rule != "cv" or n_demos > 1) else "ess"
+    cv = rule_used == "cv"
+    fold_size = len(Xs) - len(Xs) // n_demos
+    ks = [K for K in range(params.k_min, params.k_max + 1) if K <= len(Xs) and not (cv and K > fold_size)]
+
+    def score(K):
         w, mu, S, hist = fit_time_em(Xs, K, reg=params.reg_covar)
         loglik = hist[-1] * n  # mean log-likelihood per sample, scaled to all samples
-        ks.append(K)
-        ll.append(loglik)
-        naive.append(bic(loglik, K, D, n))
-        ess.append(bic(loglik * n_eff / n, K, D, n_eff))
         m, _, _ = gmr(w, mu, S, al.time, [0], list(range(1, D)))
-        err.append(float(np.sqrt(np.mean(np.sum((m - mean) ** 2, axis=1)))))
-    curve = np.asarray(ess if params.rule == "ess" else naive)
+        r = {"ll": loglik, "naive": bic(loglik, K, D, n), "ess": bic(loglik * n_eff / n, K, D, n_eff),
+             "err": float(np.sqrt(np.mean(np.sum((m - mean) ** 2, axis=1))))}
+        if cv:
+            f_ll, f_err = held_out(al.time, al.aligned, stride, (w, mu, S), reg=params.reg_covar)
+            r.update(cv_ll=float(f_ll.mean()), cv_se=float(f_ll.std(ddof=1) / np.sqrt(n_demos)),
+                     cv_err=float(np.sqrt(np.mean(f_err ** 2))))
+        return r
+
+    # The K are independent and the compiled EM releases the GIL: one thread per core.
+    track = ctx.track if ctx is not None else (lambda it, *a, **k: it)
+    with ThreadPoolExecutor(min(len(ks), os.cpu_count() or 1)) as pool:
+        rows = list(track(pool.map(score, ks), "BIC sweep", total=len(ks)))
+    col = {k: [r[k] for r in rows] for k in rows[0]}
+    naive, ess, ll, err = col["naive"], col["ess"], col["ll"], col["err"]
+    cv_ll, cv_se, cv_err = col.get("cv_ll", []), col.get("cv_se", []), col.get("cv_err", [])
+    curve = {"naive": np.asarray(naive), "ess": np.asarray(ess), "cv": -np.asarray(cv_ll)}[rule_used]
     chosen = int(ks[int(np.argmin(curve))])
+    nan = np.full(len(ks), np.nan)
     out = BicSelection(ks=np.asarray(ks), bic_naive=np.asarray(naive), bic_ess=np.asarray(ess),
-                       loglik=np.asarray(ll), gmr_rmse=np.asarray(err), chosen_k=chosen, rule=params.rule,
-                       n_samples=int(n), n_effective=float(n_eff), tau=float(tau))
+                       loglik=np.asarray(ll), gmr_rmse=np.asarray(err),
+                       cv_loglik=np.asarray(cv_ll) if cv else nan, cv_loglik_se=np.asarray(cv_se) if cv else nan,
+                       cv_rmse=np.asarray(cv_err) if cv else nan, chosen_k=chosen, rule=params.rule,
+                       rule_used=rule_used, n_samples=int(n), n_effective=float(n_eff), tau=float(tau))
+    i = ks.index(chosen)
     best = int(ks[int(np.argmin(err))])
     metrics = {
-        "summary": {"chosen_k": chosen, "rule": params.rule, "naive_k": int(ks[int(np.argmin(naive))]),
-                    "ess_k": int(ks[int(np.argmin(ess))]), "n": int(n), "n_effective": round(n_eff, 1),
-                    "tau": round(tau, 2), "stride": stride},
-        "gmr_rmse_at_chosen_k": err[ks.index(chosen)],
+        "summary": {"chosen_k": chosen, "rule": params.rule, "rule_used": rule_used,
+                    "naive_k": int(ks[int(np.argmin(naive))]), "ess_k": int(ks[int(np.argmin(ess))]),
+                    "cv_k": int(ks[int(np.argmax(cv_ll))]) if cv else None, "n": int(n),
+                    "n_effective": round(n_eff, 1), "tau": round(tau, 2), "stride": stride},
+        "gmr_rmse_at_chosen_k": err[i],
         "best_gmr_rmse": {"k": best, "rmse": min(err)},
-        "chosen_over_best_rmse": err[ks.index(chosen)] / max(min(err), 1e-300),
+        "chosen_over_best_rmse": err[i] / max(min(err), 1e-300),
     }
+    if cv:
+        best_cv = int(ks[int(np.argmin(cv_err))])
+        metrics["held_out"] = {
+            "rmse_at_chosen_k": cv_err[i], "best": {"k": best_cv, "rmse": min(cv_err)},
+            "chosen_over_best_rmse": cv_err[i] / max(min(cv_err), 1e-300),
+            "ess_k_over_best_rmse": cv_err[ks.index(metrics["summary"]["ess_k"])] / max(min(cv_err), 1e-300),
+        }
     return {"bic": out}, metrics

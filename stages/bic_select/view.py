@@ -1,36 +1,58 @@
-"""The bic_select recording: both BIC curves over K with the choice marked, and GMR error over K."""
+"""The bic_select recording: the BIC curves (naive, effective sample size) and the held-out
+log-likelihood over K, the choice marked on the curve of the rule that made it, and the GMR error over K
+(in-sample against the demos' mean, and on held-out demos)."""
 
 from __future__ import annotations
 
+import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
 from stages.types import BicSelection
 
+CURVES = {  # entity, title, color
+    "naive": ("BIC, every sample independent", (200, 120, 60)),
+    "ess": ("BIC with n_eff", (80, 160, 255)),
+    "cv": ("held-out log-likelihood per sample (leave one demo out)", (230, 200, 80)),
+}
+
 
 def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
     b: BicSelection = outputs["bic"]
     ks = rr.TimeColumn("K", sequence=b.ks)
-    for name, values, color in (("naive", b.bic_naive, (200, 120, 60)), ("ess", b.bic_ess, (80, 160, 255))):
-        label = "BIC, every sample independent" if name == "naive" else f"BIC, n_eff = {b.n_effective:.0f}"
+    has_cv = bool(np.isfinite(b.cv_loglik).all()) and len(b.cv_loglik) > 0
+    values = {"naive": b.bic_naive, "ess": b.bic_ess, "cv": b.cv_loglik}
+    names = ["ess", "naive"] + (["cv"] if has_cv else [])
+    for name in names:
+        title, color = CURVES[name]
+        label = f"BIC, n_eff = {b.n_effective:.0f}" if name == "ess" else title
         rec.log(f"/bic/{name}", rr.SeriesLines(names=label, colors=[color]), static=True)
-        rec.send_columns(f"/bic/{name}", indexes=[ks], columns=rr.Scalars.columns(scalars=values))
+        rec.send_columns(f"/bic/{name}", indexes=[ks], columns=rr.Scalars.columns(scalars=values[name]))
+    if has_cv:  # one standard error band of the folds' mean
+        for side, sign in (("upper", 1.0), ("lower", -1.0)):
+            rec.log(f"/bic/cv_se/{side}", rr.SeriesLines(names=f"+-1 s.e. ({side})", colors=[(150, 130, 60)]),
+                    static=True)
+            rec.send_columns(f"/bic/cv_se/{side}", indexes=[ks],
+                             columns=rr.Scalars.columns(scalars=b.cv_loglik + sign * b.cv_loglik_se))
     i = list(b.ks).index(b.chosen_k)
-    chosen = b.bic_ess if b.rule == "ess" else b.bic_naive
     rec.set_time("K", sequence=int(b.chosen_k))
-    rec.log("/bic/chosen", rr.SeriesPoints(names=f"chosen K = {b.chosen_k}", colors=[(255, 255, 255)],
-                                           marker_sizes=8.0))
-    rec.log("/bic/chosen", rr.Scalars(float(chosen[i])))
-    rec.log("/gmr_rmse/mm", rr.SeriesLines(names="GMR RMSE to the demos' mean [mm or mrad]", colors=[(120, 220, 120)]),
-            static=True)
-    rec.send_columns("/gmr_rmse/mm", indexes=[ks], columns=rr.Scalars.columns(scalars=b.gmr_rmse * 1e3))
-    # The two curves differ by orders of magnitude: one view each, the choice marked on its own curve.
-    chosen_view = "ess" if b.rule == "ess" else "naive"
+    rec.log("/bic/chosen", rr.SeriesPoints(names=f"chosen K = {b.chosen_k} ({b.rule_used})",
+                                           colors=[(255, 255, 255)], marker_sizes=8.0))
+    rec.log("/bic/chosen", rr.Scalars(float(values[b.rule_used][i])))
+    rec.log("/gmr_rmse/in_sample", rr.SeriesLines(names="GMR RMSE to the demos' mean (in sample) [mm or mrad]",
+                                                  colors=[(120, 220, 120)]), static=True)
+    rec.send_columns("/gmr_rmse/in_sample", indexes=[ks], columns=rr.Scalars.columns(scalars=b.gmr_rmse * 1e3))
+    if has_cv:
+        rec.log("/gmr_rmse/held_out", rr.SeriesLines(names="GMR RMSE to the held-out demo [mm or mrad]",
+                                                     colors=[(230, 200, 80)]), static=True)
+        rec.send_columns("/gmr_rmse/held_out", indexes=[ks], columns=rr.Scalars.columns(scalars=b.cv_rmse * 1e3))
+    # The curves differ by orders of magnitude: one view each, the choice marked on its own curve.
+    titles = {"ess": "BIC with n_eff", "naive": "BIC, naive", "cv": "held-out log-likelihood"}
     views = []
-    for name in ("ess", "naive"):
-        contents = [f"/bic/{name}"] + (["/bic/chosen"] if name == chosen_view else [])
-        views.append(rrb.TimeSeriesView(origin="/bic", contents=contents,
-                                        name="BIC with n_eff" if name == "ess" else "BIC, naive"))
+    for name in names:
+        contents = [f"/bic/{name}"] + (["/bic/cv_se/**"] if name == "cv" else []) + \
+            (["/bic/chosen"] if name == b.rule_used else [])
+        views.append(rrb.TimeSeriesView(origin="/bic", contents=contents, name=titles[name]))
     return rrb.Blueprint(rrb.Vertical(rrb.Horizontal(*views),
                                       rrb.TimeSeriesView(origin="/gmr_rmse", name="GMR reproduction error")),
                          collapse_panels=False)

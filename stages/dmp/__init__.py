@@ -46,16 +46,25 @@ class Primitive:
         return self
 
     def forcing(self, s):
-        """f(s); past the demonstration (s < s_end = exp(-alpha)), where no sample constrains it, the
-        forcing term is continued linearly in s from its value at s_end, so it vanishes as s -> 0 and
-        the system ends at rest on g. (A demo that ends still moving leaves f(s_end) away from
-        (g - x0) s_end: the continued rollout then overshoots before settling; see ``DmpParams.settle``.)"""
+        """f(s). Past the demonstration (s < s_end = exp(-alpha)), where no sample constrains it, the
+        forcing term hands over to the plain spring-damper on the system's own time scale:
+
+            f(s) = (g - x0) s + [f(s_end) - (g - x0) s_end] (s / s_end)^(sqrt(K) / alpha)
+
+        The first part cancels the phase term ``-K (g - x0) s`` of the transformation system, so the
+        system's equilibrium is g; the bracket, what the demo's last velocity and acceleration left in
+        f(s_end), decays as exp(-sqrt(K) (t - tau) / tau), the undamped natural frequency of the system
+        (continuous at s_end, no jump in acceleration). The rollout then comes to rest on g within a few
+        tenths of tau (``DmpParams.settle``). (x0, g: the demonstration's, as in f_target.)"""
         s = np.asarray(s, dtype=float)
         s_end = float(np.exp(-self.p.alpha))
         past = s < s_end
         f = self._forcing(np.where(past, s_end, s))
         if past.any():
-            f[past] = self._forcing(np.array([s_end]))[0] * (s[past] / s_end)[:, None]
+            phase_part = (self.g - self.x0)[None, :]
+            rest = f[past] - phase_part * s_end
+            fade = (s[past] / s_end) ** (np.sqrt(self.K) / self.p.alpha)
+            f[past] = phase_part * s[past][:, None] + rest * fade[:, None]
         return f
 
     def _forcing(self, s):
@@ -148,7 +157,9 @@ def run(synthesis: Trajectory, alignment: Alignment, *, params: DmpParams, scena
     metrics = {
         "summary": {"encoding": params.encoding, "rmse_to_demo_mean": float(np.sqrt(np.mean(err ** 2))),
                     "max_error_to_demo_mean": float(err.max()),
-                    "final_goal_error": float(np.linalg.norm(rep.x[-1] - prim.g)), "scenarios": len(scenarios)},
+                    "final_goal_error": float(np.linalg.norm(rep.x[-1] - prim.g)),
+                    "goal_error_at_demo_end": float(np.linalg.norm(rep_at_ref[-1] - prim.g)),
+                    "settle_s": float(rep.time[-1] - prim.tau), "scenarios": len(scenarios)},
         "dtw_to_each_demo": {n: float(dtw_distance(rep.x, a)) for n, a in zip(alignment.names, alignment.aligned)},
         "scenarios": per,
     }
