@@ -233,16 +233,23 @@ def lasa_all_cases(opts):
     from stages.ingest.readers import lasa_shapes
 
     shapes = lasa_shapes()[:4] if opts.quick else lasa_shapes()
+    n_ours, n_peer = (1, 1) if opts.quick else (3, 2)  # the peer script takes minutes per pass
+    t_ours, t_peer = [], []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        tmp = Path(tempfile.mkdtemp())
-        t0 = time.perf_counter()
-        ours = _ours_all(shapes, tmp)
-        t_ours = time.perf_counter() - t0
-        shutil.rmtree(tmp, ignore_errors=True)
-        t0 = time.perf_counter()
-        peer, ks = _peer_all(shapes)
-        t_peer = time.perf_counter() - t0
+        for _ in range(n_ours):
+            tmp = Path(tempfile.mkdtemp())
+            t0 = time.perf_counter()
+            ours = _ours_all(shapes, tmp)
+            t_ours.append(time.perf_counter() - t0)
+            shutil.rmtree(tmp, ignore_errors=True)
+        for _ in range(n_peer):
+            t0 = time.perf_counter()
+            peer, ks = _peer_all(shapes)
+            t_peer.append(time.perf_counter() - t0)
+
+    def timing(ts):
+        return {"median_s": float(np.median(ts)), "min_s": min(ts), "max_s": max(ts)}
 
     def summary(e):
         v = np.array(list(e.values())) * 1e3
@@ -251,7 +258,7 @@ def lasa_all_cases(opts):
 
     common = dict(n=len(shapes), m=0, d=2)
     yield Run("lasa_all_end_to_end", "ours (lfd run, cold cache, with recordings)", None,
-              extra={"timing": {"median_s": t_ours, "min_s": t_ours, "max_s": t_ours}, **summary(ours)}, **common)
+              extra={"timing": timing(t_ours), "repeats": n_ours, **summary(ours)}, **common)
     yield Run("lasa_all_end_to_end", "composed peers (dtaidistance, sklearn BIC, gmr, movement_primitives)", None,
-              extra={"timing": {"median_s": t_peer, "min_s": t_peer, "max_s": t_peer}, **summary(peer),
+              extra={"timing": timing(t_peer), "repeats": n_peer, **summary(peer),
                      "chosen_k": ks}, **common)

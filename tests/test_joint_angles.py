@@ -204,6 +204,19 @@ def test_real_kinect_captures(tmp_path):
     assert set(err) == {"geometric", "optimise"}
     assert err["optimise"]["forearm"]["median_deg"] <= err["geometric"]["forearm"]["median_deg"]
     assert metrics["summary"]["frames_clamped"] > 0  # Baxter cannot lower its arm straight down (s1)
+    # the optimisation works inside the limits; it ends on the same s1 bound in most of those frames
+    s1 = bx.JOINTS.index("s1")
+    geo = sum(int(p["clamped"][:, s1].sum()) for p in arm.per_demo)
+    opt = sum(int(bx.at_limit(p["q_other"], "left", {})[:, s1].sum()) for p in arm.per_demo)
+    assert 0.5 * geo <= opt <= len(np.concatenate([p["q"] for p in arm.per_demo]))
+
+
+def test_at_limit_marks_joints_on_a_bound_except_fixed_ones():
+    lo, hi = bx.limits("left")
+    q = np.tile(0.5 * (lo + hi), (3, 1))
+    q[0, 1], q[1, 3], q[2, 6] = lo[1], hi[3] - 5e-5, hi[6]
+    m = bx.at_limit(q, "left", {"w2": 0.0})
+    assert m.sum() == 2 and m[0, 1] and m[1, 3] and not m[2, 6]
 
 
 def test_generated_obstacle_dataset_runs_through_and_is_what_its_generator_writes(tmp_path):

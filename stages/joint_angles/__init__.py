@@ -147,7 +147,9 @@ def run(demos: Demonstrations, *, params: JointAnglesParams, space: str, robot: 
                 q_opt = bx.optimise(side, target, q_geo[:1], fixed, hand_weight=params.hand_weight)
             t4 = time.perf_counter()
             q, q_other = (q_geo, q_opt) if params.method == "geometric" else (q_opt, q_geo)
-            clamped = clamped_geo if params.method == "geometric" else np.zeros_like(clamped_geo)
+            # frames at a joint limit: the geometric mapping's clamps, or where the bounded optimisation
+            # ended on a bound (it never leaves the limits, so it has nothing to clamp)
+            clamped = clamped_geo if params.method == "geometric" else bx.at_limit(q_opt, side, fixed)
             eu, ef = bx.retargeting_error(arm, side, q, target)
             if q_other is not None:
                 ou, of = bx.retargeting_error(arm, side, q_other, target)
@@ -168,8 +170,8 @@ def run(demos: Demonstrations, *, params: JointAnglesParams, space: str, robot: 
             per_metrics.append({
                 "name": d.name, "frames_in": d.n_samples, "frames_out": int(len(q)), **counts,
                 "bridged_frames": {f"theta{i + 1}": int(a["bridged"][:, i].sum()) for i in range(7)},
-                "clamped_frames": {bx.names(side)[i]: int(clamped_geo[:, i].sum()) for i in range(7)},
-                "frames_with_a_clamp": int(clamped_geo.any(axis=1).sum()),
+                "clamped_frames": {bx.names(side)[i]: int(clamped[:, i].sum()) for i in range(7)},
+                "frames_with_a_clamp": int(clamped.any(axis=1).sum()),
                 "max_unflagged_jump_deg": round(float(np.rad2deg(np.max(np.where(flagged, 0.0, jumps)))), 3)
                 if len(jumps) else 0.0,
                 "retargeting_error": {

@@ -130,6 +130,15 @@ def clamp(q: np.ndarray, side: str, fixed: dict[str, float]):
     return out, clamped
 
 
+def at_limit(q: np.ndarray, side: str, fixed: dict[str, float], tol: float = 1e-4):
+    """(n, 7) mask of joints within ``tol`` rad of a URDF limit (fixed joints excluded)."""
+    lo, hi = limits(side)
+    mask = (q <= lo + tol) | (q >= hi - tol)
+    for j in fixed:
+        mask[:, JOINTS.index(j)] = False
+    return mask
+
+
 def _dirs(pts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     def unit(v):
         return v / np.linalg.norm(v, axis=-1, keepdims=True)
