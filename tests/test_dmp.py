@@ -58,6 +58,10 @@ def test_five_times_faster_is_the_same_path_in_a_fifth_of_the_time():
     slow, fast = prim.generate(), prim.generate(tau=prim.tau / 5)
     assert fast.time[-1] == pytest.approx(slow.time[-1] / 5)
     np.testing.assert_allclose(interp(fast, slow.time / 5), slow.x, atol=2e-4)
+    slower = prim.generate(tau=prim.tau * 2)  # and slower: twice the duration, the same path
+    assert slower.time[-1] == pytest.approx(slow.time[-1] * 2)
+    np.testing.assert_allclose(interp(slower, slow.time * 2), slow.x, atol=2e-4)
+    assert np.abs(slower.v).max() == pytest.approx(np.abs(slow.v).max() / 2, rel=1e-3)
 
 
 def test_goal_equal_to_start_does_not_explode():
