@@ -175,6 +175,10 @@ class BicSelectParams(_Model):
                                   "that about this many remain per demo (smooth demos carry far fewer "
                                   "effective samples; see n_effective in the manifest)")
     reg_covar: float = Field(1e-6, gt=0, le=1.0)
+    time_reg: float = Field(0.0, ge=0, le=10, description="floor on each component's spread in time, as "
+                            "gmm_gmr.time_reg. 0 by default: with the floor, larger K overfit less and the "
+                            "held-out likelihood keeps rising to the top of the range (measured on LASA: chosen "
+                            "K median 26 in 1..30, against 13 without), so K is chosen on the plain GMM")
 
     @model_validator(mode="after")
     def _range(self):
@@ -190,12 +194,24 @@ class GmmGmrParams(_Model):
                                         "(the paper ran BIC, then fixed K = 20)")
     reg_covar: float = Field(1e-6, gt=0, le=1.0, description="added to covariance diagonals (DTW "
                              "duplicates samples, which makes covariances singular otherwise)")
+    time_reg: float = Field(1.0, ge=0, le=10, description="floor on each component's spread in time, as a "
+                            "fraction of the standard deviation of one of K equal time slices, T / (K sqrt 12): "
+                            "its square is added to the time variance after every M step (0: reg_covar only). "
+                            "K components cannot resolve the time span finer than T / K; narrower ones fit one "
+                            "demo's detail or DTW's repeated samples and make the GMR mean ripple")
     init: Literal["kmeans", "time"] = Field("kmeans", description="with em = sklearn")
     em: Literal["compiled", "sklearn"] = "compiled"
     max_iter: int = Field(300, ge=1, le=10000)
     tol: float = Field(1e-3, gt=0, description="EM stops when the mean log-likelihood per sample rises by "
                        "less than this (scikit-learn's default)")
     seed: int = Field(0, ge=0)
+
+    @model_validator(mode="after")
+    def _sklearn_has_one_reg(self):
+        if self.em == "sklearn" and self.time_reg > 0:
+            raise ValueError("em = \"sklearn\" (GaussianMixture) takes one reg_covar for every feature: set "
+                             "time_reg = 0, or em = \"compiled\"")
+        return self
 
 
 class DmpParams(_Model):

@@ -104,6 +104,8 @@ CASES = {
                              r"dataset\.toml:12: key 'scenarios\[1\]\.speed': unknown key 'speed'"),
     "wrong type": ('robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "lasa"\nshape = "Sine"\n[params.ingest]\nstill_tolerance = "big"\n', {},
                    r"dataset\.toml:7: key 'params\.ingest\.still_tolerance': Input should be a valid number.*found 'big'"),
+    "sklearn EM with a time floor": ('robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "lasa"\nshape = "Sine"\n[params.gmm_gmr]\nem = "sklearn"\n', {},
+                                     r"dataset\.toml.*params\.gmm_gmr.*time_reg = 0"),
     "value out of range": ('robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "lasa"\nshape = "Sine"\n[params.ingest]\ngap_factor = 0.5\n', {},
                            r"dataset\.toml:7: key 'params\.ingest\.gap_factor': Input should be greater than 1, found 0\.5"),
     "bad expect": ('robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "lasa"\nshape = "Sine"\n[[scenarios]]\nname = "a"\nexpect = "maybe"\n', {},

@@ -47,6 +47,48 @@ def test_compiled_em_equals_numpy_em_and_sklearn():
     np.testing.assert_allclose(a[3][-1], g.score(X), rtol=1e-8)
 
 
+def test_per_feature_regularisation_compiled_equals_numpy():
+    X = traj_data(2)
+    w, mu, P = time_based_init(X, 5, 1e-6)
+    reg = np.array([3e-3, 1e-6, 2e-5])
+    a = em(X, w, mu, np.linalg.inv(P), reg=reg, max_iter=30, tol=0.0)
+    b = em_numpy(X, w, mu, np.linalg.inv(P), reg=reg, max_iter=30, tol=0.0)
+    for x, y in zip(a[:3], b[:3]):
+        np.testing.assert_allclose(x, y, rtol=1e-8, atol=1e-10)
+    assert np.all(a[2][:, 0, 0] >= 3e-3)  # the added variance is a floor under every component
+
+
+def two_route_demos(seed=0):
+    """3 demos along one route, 4 along another (LASA's Multi_Models in miniature), already aligned."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 4, 400)
+    a = np.c_[0.1 * t, 0.1 * np.sin(t)]
+    b = np.c_[0.1 * t, -0.1 * np.sin(t) - 0.05 * (4 - t)]
+    return t, np.stack([a + 0.003 * rng.normal(size=a.shape) for _ in range(3)] +
+                       [b + 0.003 * rng.normal(size=b.shape) for _ in range(4)])
+
+
+@pytest.mark.parametrize("K", [10, 20])
+def test_time_floor_stops_collapsed_components_and_the_ripple_they_cause(K):
+    from stages.gmm_gmr.mixture import data_matrix, fit_kmeans_em
+    from stages.gmm_gmr.time_floor import time_floor
+
+    t, demos = two_route_demos()
+    X, mean = data_matrix(t, demos), demos.mean(axis=0)
+    errs, sds = [], []
+    for frac in (0.0, 1.0):
+        reg = np.full(3, 1e-6)
+        reg[0] += time_floor(t, K, frac) ** 2
+        g = fit_kmeans_em(X, K, reg=reg, seed=0, tol=1e-3, max_iter=300)
+        m = gmr(g.weights_, g.means_, g.covariances_, t, [0], [1, 2])[0]
+        errs.append(np.sqrt(np.mean(np.sum((m - mean) ** 2, axis=1))))
+        sds.append(np.sqrt(g.covariances_[:, 0, 0]))
+    assert np.all(sds[1] >= time_floor(t, K, 1.0))
+    assert errs[1] < 0.9 * errs[0]  # the GMR mean follows the demos' mean more closely
+    if K == 20:
+        assert sds[0].min() < 0.05 * time_floor(t, K, 1.0)  # without the floor one collapses to ~1 ms
+
+
 def random_gmm(rng, K, D):
     A = rng.normal(size=(K, D, D))
     return rng.dirichlet(np.ones(K)), rng.normal(size=(K, D)), A @ np.swapaxes(A, 1, 2) + 0.1 * np.eye(D)

@@ -26,6 +26,10 @@ all demos against the demos' mean, which keeps falling with K) and held out (``c
 each fold's fit against the demo it did not see, which flattens once the shape is captured and is the
 quantity "within 5 % of the best K" is judged on).
 
+The fits add ``reg_covar`` to the diagonals and, if ``time_reg`` > 0, the floor on each component's
+spread in time that ``gmm_gmr`` applies (``stages.gmm_gmr.time_floor``); by default K is chosen on the
+plain GMM (with the floor the held-out likelihood keeps rising with K to the top of the range).
+
 Speed: the fits use every k-th sample (about ``samples_per_demo`` per demo; the likelihood is scaled
 back to all samples), a time-based initialisation (K equal time slices, next to the optimum on
 trajectory data) and an EM vectorised over components (``stages.gmm_gmr.em``).
@@ -40,12 +44,13 @@ import numpy as np
 
 from stages.gmm_gmr.em import em, mean_log_likelihood
 from stages.gmm_gmr.gmr import gmr
+from stages.gmm_gmr.time_floor import time_floor
 from stages.gmm_gmr.mixture import bic, data_matrix, fit_time_em, integrated_autocorrelation_time
 from stages.schema import BicSelectParams
 from stages.types import Alignment, BicSelection
 
 
-def held_out(time, aligned, stride, fit, *, reg: float):
+def held_out(time, aligned, stride, fit, *, reg):
     """Leave-one-demo-out scores of a GMM fit ``(w, mu, S)`` to all demos: per fold, EM warm-started
     from it on the other demos, then the held-out demo's mean log-likelihood per sample and its GMR
     RMSE, both at the fit's stride. Returns two arrays of shape (n_demos,)."""
@@ -80,13 +85,15 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
     ks = [K for K in range(params.k_min, params.k_max + 1) if K <= len(Xs) and not (cv and K > fold_size)]
 
     def score(K):
-        w, mu, S, hist = fit_time_em(Xs, K, reg=params.reg_covar)
+        reg = np.full(D, params.reg_covar)
+        reg[0] += time_floor(al.time, K, params.time_reg) ** 2
+        w, mu, S, hist = fit_time_em(Xs, K, reg=reg)
         loglik = hist[-1] * n  # mean log-likelihood per sample, scaled to all samples
         m, _, _ = gmr(w, mu, S, al.time, [0], list(range(1, D)))
         r = {"ll": loglik, "naive": bic(loglik, K, D, n), "ess": bic(loglik * n_eff / n, K, D, n_eff),
              "err": float(np.sqrt(np.mean(np.sum((m - mean) ** 2, axis=1))))}
         if cv:
-            f_ll, f_err = held_out(al.time, al.aligned, stride, (w, mu, S), reg=params.reg_covar)
+            f_ll, f_err = held_out(al.time, al.aligned, stride, (w, mu, S), reg=reg)
             r.update(cv_ll=float(f_ll.mean()), cv_se=float(f_ll.std(ddof=1) / np.sqrt(n_demos)),
                      cv_err=float(np.sqrt(np.mean(f_err ** 2))))
         return r

@@ -2,6 +2,13 @@
 initialisation then EM (full covariances, ``reg_covar`` on the diagonals), and GMR at the reference's
 time base: the synthesised mean trajectory and its covariance at every sample.
 
+``time_reg`` puts a floor under each component's spread in time (``stages.gmm_gmr.time_floor``: by
+default the standard deviation of one of K equal time slices): without it EM shrinks components onto
+DTW's repeated samples or onto one demo where the demos disagree (time standard deviations down to
+sqrt(reg_covar) = 1 ms), and the GMR mean ripples between them. Measured on the 30 LASA shapes, K = 20,
+reproduction against the aligned demos' mean: median 2.29 / worst 22.1 mm without the floor, 2.07 / 17.0
+mm with it (the value 1.0 was picked after a scan of 0-1 on these shapes: 0.5 gives 1.54 / 21.0).
+
 ``em = "compiled"`` (default) runs scikit-learn's ``KMeans`` for the initial partition and the compiled
 EM of ``stages.gmm_gmr.em_kernel`` (the same updates as scikit-learn's, checked in the tests, without
 its per-component Python loops); ``em = "sklearn"`` runs ``GaussianMixture`` itself."""
@@ -14,6 +21,7 @@ from pipeline.errors import InputError
 
 from stages.gmm_gmr.gmr import gmr
 from stages.gmm_gmr.mixture import data_matrix, fit_gmm, fit_kmeans_em
+from stages.gmm_gmr.time_floor import time_floor
 from stages.schema import GmmGmrParams
 from stages.types import Alignment, BicSelection, GaussianMixtureModel, Trajectory
 
@@ -25,9 +33,11 @@ def run(alignment: Alignment, bic: BicSelection, *, params: GmmGmrParams, ctx=No
     if K > len(X):
         raise InputError(f"gmm_gmr: {K} components (params.gmm_gmr.n_components) need at least {K} samples; "
                          f"the aligned demos have {len(X)} ({al.aligned.shape[0]} demo(s) x {al.aligned.shape[1]})")
+    reg = np.full(X.shape[1], params.reg_covar)
+    reg[0] += time_floor(al.time, K, params.time_reg) ** 2
     if params.em == "compiled":
-        g = fit_kmeans_em(X, K, reg=params.reg_covar, seed=params.seed, max_iter=params.max_iter, tol=params.tol)
-    else:
+        g = fit_kmeans_em(X, K, reg=reg, seed=params.seed, max_iter=params.max_iter, tol=params.tol)
+    else:  # the schema refuses time_reg > 0 here
         g = fit_gmm(X, K, reg=params.reg_covar, seed=params.seed, init=params.init, max_iter=params.max_iter,
                     tol=params.tol)
     D = X.shape[1]
@@ -40,7 +50,8 @@ def run(alignment: Alignment, bic: BicSelection, *, params: GmmGmrParams, ctx=No
     metrics = {
         "summary": {"n_components": K, "from": "params" if params.n_components else "bic_select",
                     "rmse_to_demo_mean": float(np.sqrt(np.mean(err ** 2))), "max_error": float(err.max())},
-        "em": {"iterations": int(g.n_iter_), "converged": bool(g.converged_), "lower_bound": float(g.lower_bound_),
+        "em": {"time_floor_s": time_floor(al.time, K, params.time_reg), "iterations": int(g.n_iter_),
+               "converged": bool(g.converged_), "lower_bound": float(g.lower_bound_),
                "mean_loglik": float(g.score(X))},
     }
     return {"gmm": model, "synthesis": traj}, metrics

@@ -3,7 +3,7 @@
 scikit-learn's ``GaussianMixture`` loops over components in Python in every E and M step; for the
 K = 1..30 sweep of ``bic_select`` on trajectory data that overhead dominates. This EM computes the
 same updates (responsibilities in the log domain by log-sum-exp; ``reg`` added to every covariance
-diagonal, as scikit-learn's ``reg_covar``) for all components at once.
+diagonal, as scikit-learn's ``reg_covar``; here also one value per feature) for all components at once.
 """
 
 from __future__ import annotations
@@ -34,27 +34,32 @@ def mean_log_likelihood(X, weights, means, covs) -> float:
     return float(logsumexp0(log_prob(X, weights, means, covs)).mean())
 
 
-def em(X, weights, means, covs, *, reg: float = 1e-6, max_iter: int = 100, tol: float = 1e-3):
+def reg_vector(reg, D: int) -> np.ndarray:
+    """A scalar or per-feature regularisation as a (D,) array."""
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(reg, dtype=np.float64), (D,)))
+
+
+def em(X, weights, means, covs, *, reg=1e-6, max_iter: int = 100, tol: float = 1e-3):
     """EM (see ``em_numpy``), run by the compiled loop of ``stages.gmm_gmr.em_kernel``."""
     from stages.gmm_gmr.em_kernel import em_loop
 
     X = np.ascontiguousarray(X, dtype=np.float64)
     w, mu, S = (np.array(a, dtype=np.float64) for a in (weights, means, covs))
     history = np.empty(max_iter + 1)
-    h = em_loop(X, w, mu, S, float(reg), int(max_iter), float(tol), history)
+    h = em_loop(X, w, mu, S, reg_vector(reg, X.shape[1]), int(max_iter), float(tol), history)
     if h < 0:
         raise np.linalg.LinAlgError("a covariance is not positive definite; raise reg_covar")
     return w, mu, S, [float(v) for v in history[:h]]
 
 
-def em_numpy(X, weights, means, covs, *, reg: float = 1e-6, max_iter: int = 100, tol: float = 1e-3):
+def em_numpy(X, weights, means, covs, *, reg=1e-6, max_iter: int = 100, tol: float = 1e-3):
     """Run EM from the given parameters.
 
     Parameters
     ----------
     X : ndarray of shape (n_samples, n_features)
     weights, means, covs : initial parameters, shapes (K,), (K, D), (K, D, D).
-    reg : added to the covariance diagonals after every M step.
+    reg : added to the covariance diagonals after every M step (a scalar, or one value per feature).
     tol : stop when the mean log-likelihood per sample rises by less than this.
 
     Returns
@@ -65,7 +70,7 @@ def em_numpy(X, weights, means, covs, *, reg: float = 1e-6, max_iter: int = 100,
     X = np.asarray(X, dtype=np.float64)
     N, D = X.shape
     w, mu, S = (np.array(a, dtype=np.float64) for a in (weights, means, covs))
-    eye = np.eye(D)
+    eye = np.diag(reg_vector(reg, D))
     history = []
     for _ in range(max_iter):
         lp = log_prob(X, w, mu, S)
@@ -80,7 +85,7 @@ def em_numpy(X, weights, means, covs, *, reg: float = 1e-6, max_iter: int = 100,
         w = nk / N
         mu = (resp @ X) / nk[:, None]
         diff = X[None, :, :] - mu[:, None, :]
-        S = (np.swapaxes(resp[:, :, None] * diff, 1, 2) @ diff) / nk[:, None, None] + reg * eye
+        S = (np.swapaxes(resp[:, :, None] * diff, 1, 2) @ diff) / nk[:, None, None] + eye
     else:
         history.append(mean_log_likelihood(X, w, mu, S))
     return w, mu, S, history

@@ -47,7 +47,8 @@ def _chol_inv(S, Linv, logdet):
 
 @njit(cache=True, nogil=True)
 def em_loop(X, w, mu, S, reg, max_iter, tol, history):
-    """EM in place on (w, mu, S); ``history`` (max_iter + 1,) receives the mean log-likelihood before
+    """EM in place on (w, mu, S), ``reg`` (D,) added to the covariance diagonals after every M step;
+    ``history`` (max_iter + 1,) receives the mean log-likelihood before
     each M step and after the last. Returns the number of entries written (negative: a covariance
     stopped being positive definite)."""
     N, D = X.shape
@@ -112,7 +113,7 @@ def em_loop(X, w, mu, S, reg, max_iter, tol, history):
                 for j in range(i + 1):
                     v = sxx[k, i, j] / nkk - mu[k, i] * mu[k, j]
                     if i == j:
-                        v += reg
+                        v += reg[i]
                     S[k, i, j] = v
                     S[k, j, i] = v
     return h

@@ -7,6 +7,8 @@ import warnings
 
 import numpy as np
 
+from stages.gmm_gmr.em import reg_vector
+
 
 def data_matrix(time: np.ndarray, aligned: np.ndarray, stride: int = 1) -> np.ndarray:
     """Stack aligned demos (n_demos, n_ref, n_channels) with the shared time into (n, 1 + n_channels)."""
@@ -75,7 +77,7 @@ def time_based_init(X: np.ndarray, K: int, reg: float):
             sel = X[np.argsort(np.abs(t - 0.5 * (edges[k] + edges[k + 1])))[: max(D + 1, 2)]]
         w[k] = max(len(sel), 1)
         mu[k] = sel.mean(axis=0)
-        cov = np.cov(sel.T) + reg * np.eye(D)
+        cov = np.cov(sel.T) + np.diag(reg_vector(reg, D))
         prec[k] = np.linalg.inv(cov)
     return w / w.sum(), mu, prec
 
@@ -110,7 +112,7 @@ def kmeans_init(X: np.ndarray, K: int, reg: float, seed: int):
         w[k] = len(sel) / len(X)
         mu[k] = sel.mean(axis=0)
         d = sel - mu[k]
-        S[k] = d.T @ d / max(len(sel), 1) + reg * np.eye(D)
+        S[k] = d.T @ d / max(len(sel), 1) + np.diag(reg_vector(reg, D))
     return w, mu, S
 
 
