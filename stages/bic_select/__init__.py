@@ -9,12 +9,13 @@ Three curves come from the same fits, and ``rule`` says which one chooses:
   autocorrelation time of the demos' residuals about their mean, Geyer's initial positive sequence):
   ``BIC_ess(K) = -2 (n_eff / n) L(K) + n_p(K) log(n_eff)``. It over-corrects: the residuals about the
   mean are slow, whole-demo deviations (tau = 100-300 samples on LASA), so n_eff is a few dozen and the
-  choice falls to K = 3-7, whose GMR misses held-out demos by 5-70 % more than the best K does.
+  choice falls to K = 3-7, whose GMR misses held-out demos by 12 % more than the best K does (median
+  over the 30 LASA shapes; within 5 % on 6 of them).
 - ``cv`` (default): the demonstrations, not the samples, are the independent units, so the correction
   is made on them: leave-one-demo-out cross-validation. For each K the GMM fitted to all demos is refitted
   (warm-started EM) without demo d, and the held-out demo's mean log-likelihood per sample is scored; the
-  chosen K maximises its mean over the folds. This is the predictive score that BIC approximates for
-  independent samples (both estimate the expected log-likelihood of new data), measured instead of assumed.
+  chosen K maximises its mean over the folds. It estimates the expected log-likelihood of a new
+  demonstration directly, where the information criteria's penalties assume independent samples.
   Measured on all 30 LASA shapes: K = 3-27 (median 13) and the chosen K's held-out GMR error is within
   0.0-4.1 % of the best K's in 1..30 (``bench``; see the README).
 
