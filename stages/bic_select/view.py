@@ -10,10 +10,10 @@ import rerun.blueprint as rrb
 
 from stages.types import BicSelection
 
-CURVES = {  # entity, title, color
-    "naive": ("BIC, every sample independent", (200, 120, 60)),
-    "ess": ("BIC with n_eff", (80, 160, 255)),
-    "cv": ("held-out log-likelihood per sample (leave one demo out)", (230, 200, 80)),
+CURVES = {  # entity: legend, color, view title
+    "naive": ("BIC, every sample independent", (200, 120, 60), "BIC, naive"),
+    "ess": ("BIC, n_eff = {n_eff:.0f}", (80, 160, 255), "BIC with n_eff"),
+    "cv": ("held-out log-likelihood per sample (leave one demo out)", (230, 200, 80), "held-out log-likelihood"),
 }
 
 
@@ -24,9 +24,9 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
     values = {"naive": b.bic_naive, "ess": b.bic_ess, "cv": b.cv_loglik}
     names = ["ess", "naive"] + (["cv"] if has_cv else [])
     for name in names:
-        title, color = CURVES[name]
-        label = f"BIC, n_eff = {b.n_effective:.0f}" if name == "ess" else title
-        rec.log(f"/bic/{name}", rr.SeriesLines(names=label, colors=[color]), static=True)
+        label, color, _ = CURVES[name]
+        rec.log(f"/bic/{name}", rr.SeriesLines(names=label.format(n_eff=b.n_effective), colors=[color]),
+                static=True)
         rec.send_columns(f"/bic/{name}", indexes=[ks], columns=rr.Scalars.columns(scalars=values[name]))
     if has_cv:  # one standard error band of the folds' mean
         for side, sign in (("upper", 1.0), ("lower", -1.0)):
@@ -47,12 +47,11 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
                                                      colors=[(230, 200, 80)]), static=True)
         rec.send_columns("/gmr_rmse/held_out", indexes=[ks], columns=rr.Scalars.columns(scalars=b.cv_rmse * 1e3))
     # The curves differ by orders of magnitude: one view each, the choice marked on its own curve.
-    titles = {"ess": "BIC with n_eff", "naive": "BIC, naive", "cv": "held-out log-likelihood"}
     views = []
     for name in names:
         contents = [f"/bic/{name}"] + (["/bic/cv_se/**"] if name == "cv" else []) + \
             (["/bic/chosen"] if name == b.rule_used else [])
-        views.append(rrb.TimeSeriesView(origin="/bic", contents=contents, name=titles[name]))
+        views.append(rrb.TimeSeriesView(origin="/bic", contents=contents, name=CURVES[name][2]))
     return rrb.Blueprint(rrb.Vertical(rrb.Horizontal(*views),
                                       rrb.TimeSeriesView(origin="/gmr_rmse", name="GMR reproduction error")),
                          collapse_panels=False)
