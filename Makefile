@@ -32,9 +32,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m bench --out $(OUT)/bench
 
-# All 30 LASA handwriting shapes, one dataset folder each.
+# All 30 LASA handwriting shapes, one dataset folder each, in one process.
 lasa-all: $(STAMP)
-	@for d in datasets/lasa/*/; do $(BIN)/lfd run $$d --out $(OUT) || exit $$?; done
+	$(BIN)/lfd run datasets/lasa/*/ --out $(OUT)
 
 # Regenerate the lock file (needs uv: `pip install uv`).
 lock:

@@ -59,21 +59,27 @@ def _guard(fn):
 
 @app.command()
 def run(
-    dataset: Path = typer.Argument(..., help="dataset folder holding dataset.toml"),
+    datasets: list[Path] = typer.Argument(..., help="dataset folder(s) holding dataset.toml, run in order in "
+                                          "one process"),
     out: Path = typer.Option(Path("outputs"), "--out", help="output root; results go to OUT/<dataset>/"),
     only: Optional[str] = typer.Option(None, "--only", help="run up to and including this stage"),
     force: bool = typer.Option(False, "--force", help="recompute even when cached (with --only: that stage)"),
     jobs: int = typer.Option(1, "--jobs", min=1, help="worker processes for stages that parallelise"),
 ):
-    """Run the pipeline on DATASET (cached stages are not recomputed)."""
+    """Run the pipeline on each DATASET (cached stages are not recomputed). Bad input stops at that
+    dataset (exit 2); a missed scenario expectation does not stop the others (exit 3 at the end)."""
 
     def go(console):
-        r = _runner(dataset, out, jobs, console)
-        r.run(only=only, force=force)
-        print(f"outputs in {r.out_dir}  (view: lfd view {dataset} --out {out})", file=sys.stderr)
-        missed = [s["name"] for s in r.report["scenarios"] if s["verdict"]["met"] is False]
-        if missed:
-            print(f"scenarios that missed their expect: {', '.join(missed)}", file=sys.stderr)
+        missed_any = False
+        for dataset in datasets:
+            r = _runner(dataset, out, jobs, console)
+            r.run(only=only, force=force)
+            print(f"outputs in {r.out_dir}  (view: lfd view {dataset} --out {out})", file=sys.stderr)
+            missed = [s["name"] for s in r.report["scenarios"] if s["verdict"]["met"] is False]
+            if missed:
+                print(f"{dataset}: scenarios that missed their expect: {', '.join(missed)}", file=sys.stderr)
+                missed_any = True
+        if missed_any:
             raise typer.Exit(EXIT_EXPECT_MISSED)
 
     _guard(go)

@@ -57,6 +57,19 @@ def test_status_of_a_stale_stage_names_the_parameter(tmp_path, run_lfd):
                                        "joint_angles   stale    upstream stage 'ingest' is stale"]
 
 
+def test_several_datasets_in_one_run_and_bad_input_stops_at_its_dataset(tmp_path, run_lfd):
+    good = write_dataset(tmp_path / "good", 'robot = "baxter"\nspace = "joint"\n[source]\nformat = "baxter_csv"\n'
+                         'files = ["a.csv"]\n', {"a.csv": "time,left_s0\n0,1\n0.01,2\n0.02,2\n"})
+    bad = write_dataset(tmp_path / "bad", 'robot = "baxter"\nspace = "joint"\n[source]\nformat = "baxter_csv"\n'
+                        'files = ["a.csv"]\n', {"a.csv": "time,left_s0\n0,1\n0.01,x\n"})
+    out = tmp_path / "out"
+    code, _, err = run_lfd("run", good, tmp_path / "good", "--out", out)  # twice: the second is all cached
+    assert code == 0 and err.count("outputs in") == 2 and "cached dmp" in err
+    code, _, err = run_lfd("run", good, bad, good, "--out", out)
+    assert code == 2 and err.count("outputs in") == 1 and "a.csv" in err
+    assert (out / "good" / "dmp" / "manifest.json").exists() and not (out / "bad" / "ingest").exists()
+
+
 def test_view_without_recordings_is_a_clear_error(tmp_path, run_lfd):
     code, _, err = run_lfd("view", "datasets/lasa_sine", "--out", tmp_path / "none")
     assert code == 2 and "no recordings under" in err
