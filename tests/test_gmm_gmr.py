@@ -71,14 +71,13 @@ def two_route_demos(seed=0):
 @pytest.mark.parametrize("K", [10, 20])
 def test_time_floor_stops_collapsed_components_and_the_ripple_they_cause(K):
     from stages.gmm_gmr.mixture import data_matrix, fit_kmeans_em
-    from stages.gmm_gmr.time_floor import time_floor
+    from stages.gmm_gmr.time_floor import regularisation, time_floor
 
     t, demos = two_route_demos()
     X, mean = data_matrix(t, demos), demos.mean(axis=0)
     errs, sds = [], []
     for frac in (0.0, 1.0):
-        reg = np.full(3, 1e-6)
-        reg[0] += time_floor(t, K, frac) ** 2
+        reg = regularisation(t, K, 3, 1e-6, frac)
         g = fit_kmeans_em(X, K, reg=reg, seed=0, tol=1e-3, max_iter=300)
         m = gmr(g.weights_, g.means_, g.covariances_, t, [0], [1, 2])[0]
         errs.append(np.sqrt(np.mean(np.sum((m - mean) ** 2, axis=1))))

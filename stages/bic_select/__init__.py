@@ -45,8 +45,8 @@ import numpy as np
 
 from stages.gmm_gmr.em import em, mean_log_likelihood
 from stages.gmm_gmr.gmr import gmr
-from stages.gmm_gmr.time_floor import time_floor
 from stages.gmm_gmr.mixture import bic, data_matrix, fit_time_em, integrated_autocorrelation_time
+from stages.gmm_gmr.time_floor import regularisation
 from stages.schema import BicSelectParams
 from stages.types import Alignment, BicSelection
 
@@ -86,8 +86,7 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
     ks = [K for K in range(params.k_min, params.k_max + 1) if K <= len(Xs) and not (cv and K > fold_size)]
 
     def score(K):
-        reg = np.full(D, params.reg_covar)
-        reg[0] += time_floor(al.time, K, params.time_reg) ** 2
+        reg = regularisation(al.time, K, D, params.reg_covar, params.time_reg)
         w, mu, S, hist = fit_time_em(Xs, K, reg=reg)
         loglik = hist[-1] * n  # mean log-likelihood per sample, scaled to all samples
         m, _, _ = gmr(w, mu, S, al.time, [0], list(range(1, D)))

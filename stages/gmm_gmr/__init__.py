@@ -21,7 +21,7 @@ from pipeline.errors import InputError
 
 from stages.gmm_gmr.gmr import gmr
 from stages.gmm_gmr.mixture import data_matrix, fit_gmm, fit_kmeans_em
-from stages.gmm_gmr.time_floor import time_floor
+from stages.gmm_gmr.time_floor import regularisation, time_floor
 from stages.schema import GmmGmrParams
 from stages.types import Alignment, BicSelection, GaussianMixtureModel, Trajectory
 
@@ -33,8 +33,7 @@ def run(alignment: Alignment, bic: BicSelection, *, params: GmmGmrParams, ctx=No
     if K > len(X):
         raise InputError(f"gmm_gmr: {K} components (params.gmm_gmr.n_components) need at least {K} samples; "
                          f"the aligned demos have {len(X)} ({al.aligned.shape[0]} demo(s) x {al.aligned.shape[1]})")
-    reg = np.full(X.shape[1], params.reg_covar)
-    reg[0] += time_floor(al.time, K, params.time_reg) ** 2
+    reg = regularisation(al.time, K, X.shape[1], params.reg_covar, params.time_reg)
     if params.em == "compiled":
         g = fit_kmeans_em(X, K, reg=reg, seed=params.seed, max_iter=params.max_iter, tol=params.tol)
     else:  # the schema refuses time_reg > 0 here
