@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 from bench.harness import Run, case
-from stages.dtw_align.kernel import band_cells, default_checkpoint, dtw_distance, dtw_path, warmup
+from kernels.dtw import band_cells, default_checkpoint, dtw_distance, dtw_path, warmup
 
 
 def _peers():
@@ -84,7 +84,7 @@ def frontier(opts):
 @case("dtw")
 def compile_time(opts):
     """First call in a fresh process: with an empty numba cache (compilation) and with a warm one."""
-    code = ("import time, os; t=time.perf_counter(); from stages.dtw_align.kernel import warmup; "
+    code = ("import time, os; t=time.perf_counter(); from kernels.dtw import warmup; "
             "w=warmup(); print(time.perf_counter()-t, w)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)

@@ -23,7 +23,7 @@ def _demos(folder: Path):
 
 @case("joint_angles")
 def joint_angles_cases(opts):
-    from pipeline.errors import ConfigError, InputError
+    from contract.errors import ConfigError, InputError
     from stages import joint_angles
     from stages.schema import JointAnglesParams
     from stages.types import Demonstrations

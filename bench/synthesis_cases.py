@@ -14,7 +14,7 @@ import numpy as np
 from bench.dtw_cases import _lasa
 from bench.harness import Run, case
 from stages.dtw_align.align import project
-from stages.dtw_align.kernel import dtw_path
+from kernels.dtw import dtw_path
 
 ROOT = Path(__file__).resolve().parent.parent
 SHAKE = ROOT.parent / "shared" / "data" / "kuka_iiwa14" / "handguiding" / "shake_demo1.txt"
@@ -92,7 +92,7 @@ def bic_all_shapes_cases(opts):
 @case("synthesis")
 def bic_cases(opts):
     from stages import bic_select
-    from stages.gmm_gmr.mixture import data_matrix
+    from kernels.mixture import data_matrix
     from stages.schema import BicSelectParams
     from stages.types import Alignment
 
@@ -116,8 +116,9 @@ def bic_cases(opts):
 def gmr_cases(opts):
     import gmr as gmr_lib
 
-    from stages.gmm_gmr.gmr import gmr
-    from stages.gmm_gmr.mixture import data_matrix, fit_gmm
+    from kernels.gmr import gmr
+    from kernels.mixture import data_matrix
+    from stages.gmm_gmr.fit import fit_gmm
 
     t, al = _aligned()
     g = fit_gmm(data_matrix(t, al), 20, reg=1e-6, seed=0)

@@ -8,13 +8,12 @@ JSON-able dict) and ``from_store(arrays, meta)``. The runner writes ``<name>.npz
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from pipeline.hashing import hash_arrays, hash_bytes
+from pipeline.hashing import hash_arrays
 
 
 @runtime_checkable
@@ -45,28 +44,3 @@ def load_artifact(cls: type, folder: Path, name: str) -> Artifact:
         arrays = {k: z[k] for k in z.files}
     meta = json.loads((folder / f"{name}.json").read_text())
     return cls.from_store(arrays, meta)
-
-
-@dataclass(frozen=True)
-class SourceFile:
-    """One raw input file: ``name`` is its path relative to the dataset folder (hashed), ``display`` the
-    path shown in messages (not hashed), ``data`` its bytes."""
-
-    name: str
-    display: str
-    data: bytes = field(repr=False)
-
-
-@dataclass(frozen=True)
-class SourceFiles:
-    """The raw files a dataset names, read by the runner so that stages never open a path."""
-
-    files: tuple[SourceFile, ...]
-
-    def to_store(self):
-        # Raw files are never stored again by the runner: only their identity goes into keys.
-        return {}, {"files": [[f.name, hash_bytes(f.data)] for f in self.files]}
-
-    @classmethod
-    def from_store(cls, arrays, meta):  # pragma: no cover - never cached
-        raise TypeError("SourceFiles are read from the dataset folder, not from the cache")

@@ -18,7 +18,13 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=N
                        "every stage cached and logged to Rerun .rrd files.")
 
 GRAPH = "stages.graph:PIPELINE"
-EXIT_OK, EXIT_ERROR, EXIT_BAD_INPUT, EXIT_EXPECT_MISSED = 0, 1, 2, 3
+EXIT_ERROR, EXIT_BAD_INPUT, EXIT_EXPECT_MISSED = 1, 2, 3
+
+
+def _default_jobs() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def _console():
@@ -45,7 +51,7 @@ def _guard(fn):
         console.print("[red]interrupted[/]: nothing half-written was kept")
         raise typer.Exit(EXIT_ERROR)
     except Exception as e:
-        from pipeline.errors import ConfigError, InputError
+        from contract.errors import ConfigError, InputError
         from pipeline.runner import StageFailure
 
         if isinstance(e, (InputError, ConfigError)):
@@ -64,7 +70,8 @@ def run(
     out: Path = typer.Option(Path("outputs"), "--out", help="output root; results go to OUT/<dataset>/"),
     only: Optional[str] = typer.Option(None, "--only", help="run up to and including this stage"),
     force: bool = typer.Option(False, "--force", help="recompute even when cached (with --only: that stage)"),
-    jobs: int = typer.Option(1, "--jobs", min=1, help="worker processes for stages that parallelise"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", min=1, help="threads a stage may use (default: the "
+                                       "cores this process may run on)"),
 ):
     """Run the pipeline on each DATASET (cached stages are not recomputed). Bad input stops at that
     dataset (exit 2); a missed scenario expectation does not stop the others (exit 3 at the end)."""
@@ -72,9 +79,16 @@ def run(
     def go(console):
         missed_any = False
         for dataset in datasets:
-            r = _runner(dataset, out, jobs, console)
+            r = _runner(dataset, out, jobs or _default_jobs(), console)
             r.run(only=only, force=force)
             print(f"outputs in {r.out_dir}  (view: lfd view {dataset} --out {out})", file=sys.stderr)
+            for w in r.report["warnings"]:
+                print(f"warning: {dataset}: {w['stage']}: {w['warning']}", file=sys.stderr)
+            unjudged = [s for s in r.report["scenarios"] if s["verdict"]["met"] is None]
+            if unjudged:
+                print(f"warning: {dataset}: {len(unjudged)} scenario(s) not checked "
+                      f"({unjudged[0]['verdict']['outcome']}): {', '.join(s['name'] for s in unjudged)}",
+                      file=sys.stderr)
             missed = [s["name"] for s in r.report["scenarios"] if s["verdict"]["met"] is False]
             if missed:
                 print(f"{dataset}: scenarios that missed their expect: {', '.join(missed)}", file=sys.stderr)
@@ -94,11 +108,15 @@ def status(
 
     def go(console):
         r = _runner(dataset, out, 1, None)
-        for st in r.status():
+        states = r.status()
+        for st in states:
             line = f"{st.spec.name:<14} {st.status:<8}"
             if st.reason and st.status != "cached":
                 line += f" {st.reason}"
             print(line)
+        if not r.out_dir.is_dir():
+            print(f"(looked in {r.out_dir}: nothing there; --out decides where results are, "
+                  f"as it did for `lfd run`)", file=sys.stderr)
 
     _guard(go)
 

@@ -12,7 +12,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Sequence
 
-from pipeline.errors import ConfigError
+from contract.errors import ConfigError
 
 _HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
 _KEY = re.compile(r"^\s*([A-Za-z0-9_\-\.\"' ]+?)\s*=")

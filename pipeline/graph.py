@@ -1,23 +1,29 @@
 """The stage graph: specs that name what each stage computes, and the checks made before any work.
 
 A spec names its function, recorder, artifact types and parameter model by import path ("module:attr"),
-so declaring the graph imports nothing heavy and ``lfd --help`` stays fast.
+so declaring the graph imports nothing heavy and ``lfd --help`` stays fast. The checks read the stage
+modules' source (``ast``) rather than importing them, so ``lfd status`` does not load numpy or rerun.
+
+The code part of a stage's cache key is derived, not declared: the transitive closure of the project
+modules its function and its recorder import (every ``import`` statement, also those inside functions;
+a package's ``__init__`` for each of its modules), each module's sha256, and the versions of the installed
+distributions those modules import. A module that reads a distribution's data files without importing it
+(a URDF shipped in a package) names the distribution in a module-level ``__distributions__`` tuple.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib
 import importlib.util
-from dataclasses import dataclass, field
+import sys
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
 
-from pipeline.errors import ConfigError
-
-#: Distributions whose versions enter every cache key (Hamilton's blind spot: library upgrades).
-NUMERICAL_LIBRARIES = ("numpy", "scipy", "scikit-learn", "pybullet")
+from contract.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -33,9 +39,10 @@ class StageSpec:
     inputs : artifact names, each produced upstream or external (provided by the runner).
     outputs : artifact name -> "module:Class" of its type.
     config : dataset-level keys the stage reads; their values enter its cache key.
-    record : "module:function" writing the stage's Rerun recording, or None.
-    code : modules or packages whose source files enter the key (the function's package by default).
-    libraries : distributions whose versions enter the key, beside ``NUMERICAL_LIBRARIES``.
+    record : "module:function" writing the stage's Rerun recording, or None; called as
+        ``record(rec, outputs=..., inputs=..., params=..., **config_parts)``.
+    verdicts : the output artifact whose ``verdicts()`` judges the pipeline's scenarios (one stage at
+        most), or None.
     """
 
     name: str
@@ -46,20 +53,21 @@ class StageSpec:
     description: str = ""
     config: tuple[str, ...] = ()
     record: str | None = None
-    code: tuple[str, ...] = ()
-    libraries: tuple[str, ...] = ()
+    verdicts: str | None = None
 
 
 @dataclass(frozen=True)
 class PipelineSpec:
-    """The whole graph: an application id for recordings, the dataset schema, external artifacts and the
-    stages in order."""
+    """The whole graph: an application id for recordings, the dataset schema, external artifacts, the
+    stages in order, the project's own top-level packages (whose modules enter code hashes) and the
+    dataset key that lists the scenarios a stage judges."""
 
     app_id: str
     config_model: str
     external: tuple[str, ...]
     stages: tuple[StageSpec, ...]
-    _checked: list = field(default_factory=list, compare=False, repr=False)
+    packages: tuple[str, ...] = ()
+    scenarios: str | None = None
 
     def stage(self, name: str) -> StageSpec:
         for s in self.stages:
@@ -67,10 +75,19 @@ class PipelineSpec:
                 return s
         raise ConfigError(f"unknown stage '{name}' (stages: {', '.join(s.name for s in self.stages)})")
 
+    def upstream(self, name: str) -> tuple[StageSpec, ...]:
+        """The stages up to and including ``name``, in order."""
+        names = [s.name for s in self.stages]
+        if name not in names:
+            raise ConfigError(f"unknown stage '{name}' (stages: {', '.join(names)})")
+        return self.stages[: names.index(name) + 1]
+
     def check(self) -> None:
-        """Every input produced upstream (or external), every output produced once, names unique."""
+        """Every input produced upstream (or external), every output produced once, names unique, at most
+        one stage judging scenarios (and only where the dataset has them)."""
         available = set(self.external)
         seen: set[str] = set()
+        judges = []
         for s in self.stages:
             if s.name in seen:
                 raise ConfigError(f"stage graph: stage '{s.name}' is declared twice")
@@ -83,23 +100,79 @@ class PipelineSpec:
             if dup:
                 raise ConfigError(f"stage graph: stage '{s.name}' produces {dup} again")
             available.update(s.outputs)
+            if s.verdicts is not None:
+                if s.verdicts not in s.outputs:
+                    raise ConfigError(f"stage graph: stage '{s.name}' judges scenarios with '{s.verdicts}', "
+                                      f"which is not one of its outputs {sorted(s.outputs)}")
+                judges.append(s.name)
+        if len(judges) > 1:
+            raise ConfigError(f"stage graph: stages {judges} all judge scenarios; one may")
+        if judges and self.scenarios is None:
+            raise ConfigError(f"stage graph: stage '{judges[0]}' judges scenarios, but the graph names no "
+                              f"dataset key that lists them (PipelineSpec.scenarios)")
 
-    def check_params(self, params_model: Any) -> None:
-        """Every stage has a parameter section in the dataset schema, and every section is a stage."""
-        sections = set(params_model.model_fields)
+    def check_wiring(self, config_model: Any) -> None:
+        """Every name a stage is called with is a parameter of its function (and of its recorder), every
+        parameter without a default is given, and every dataset-level key it reads is a field of the
+        dataset schema; every stage has a parameter section and every section is a stage. Read from the
+        source, nothing imported: a misspelt name is an error before any stage runs."""
+        fields = set(config_model.model_fields)
+        sections = set(config_model.model_fields["params"].annotation.model_fields)
         names = {s.name for s in self.stages}
         if sections != names:
             raise ConfigError(f"stage graph: parameter sections {sorted(sections)} do not match the stages "
                               f"{sorted(names)}")
-
-    def upstream(self, name: str) -> tuple[StageSpec, ...]:
-        """The stages up to and including ``name``, in order."""
-        out = []
+        if self.scenarios is not None and self.scenarios not in fields:
+            raise ConfigError(f"stage graph: the scenarios key '{self.scenarios}' is not a field of "
+                              f"{self.config_model} (fields: {sorted(fields)})")
         for s in self.stages:
-            out.append(s)
-            if s.name == name:
-                return tuple(out)
-        raise ConfigError(f"unknown stage '{name}' (stages: {', '.join(s.name for s in self.stages)})")
+            unknown = [k for k in s.config if k not in fields]
+            if unknown:
+                raise ConfigError(f"stage graph: stage '{s.name}' reads dataset key(s) {unknown}, which "
+                                  f"{self.config_model} does not have (fields: {sorted(fields)})")
+            given = {"func": set(s.inputs) | {"params", "ctx"} | set(s.config),
+                     "record": {"rec", "outputs", "inputs", "params"} | set(s.config)}
+            for role in ("func", "record"):
+                path = getattr(s, role)
+                if path is None:
+                    continue
+                sig = signature(path)
+                extra = sorted(given[role] - sig.accepted) if not sig.var_keyword else []
+                lacking = sorted(sig.required - given[role])
+                if extra or lacking:
+                    what = []
+                    if extra:
+                        what.append(f"is called with {extra}, which it does not take")
+                    if lacking:
+                        what.append(f"needs {lacking}, which the graph does not give")
+                    raise ConfigError(f"stage graph: stage '{s.name}': {path} {' and '.join(what)} "
+                                      f"(its parameters: {sorted(sig.accepted)})")
+
+
+@dataclass(frozen=True)
+class Signature:
+    accepted: frozenset[str]
+    required: frozenset[str]
+    var_keyword: bool
+
+
+@lru_cache(maxsize=None)
+def signature(path: str) -> Signature:
+    """The parameters of the function at "module:function", read from its source."""
+    module, _, attr = path.partition(":")
+    file = module_file(module)
+    if file is None:
+        raise ConfigError(f"stage graph: cannot find module '{module}' (named by '{path}')")
+    tree = ast.parse(file.read_bytes(), str(file))
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name == attr:
+            a = node.args
+            pos = a.posonlyargs + a.args
+            required = [p.arg for p in pos[: len(pos) - len(a.defaults)]]
+            required += [p.arg for p, d in zip(a.kwonlyargs, a.kw_defaults) if d is None]
+            accepted = [p.arg for p in pos + a.kwonlyargs]
+            return Signature(frozenset(accepted), frozenset(required), a.kwarg is not None)
+    raise ConfigError(f"stage graph: module '{module}' ({file}) defines no function '{attr}' (named by '{path}')")
 
 
 def import_object(path: str) -> Any:
@@ -110,20 +183,111 @@ def import_object(path: str) -> Any:
     return obj
 
 
+# -- code closure ---------------------------------------------------------------------------------------
+
 @lru_cache(maxsize=None)
-def code_hash(modules: tuple[str, ...]) -> str:
-    """sha256 of the source files of ``modules`` (a package contributes every ``.py`` below it)."""
-    h = hashlib.sha256()
-    for mod in sorted(set(modules)):
-        spec = importlib.util.find_spec(mod)
-        if spec is None or spec.origin is None:
-            raise ConfigError(f"stage graph: cannot find the code of module '{mod}'")
-        origin = Path(spec.origin)
-        files = sorted(origin.parent.rglob("*.py")) if origin.name == "__init__.py" else [origin]
-        for f in files:
-            h.update(f"{mod}:{f.relative_to(origin.parent).as_posix()}\0".encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()
+def _top_location(top: str) -> tuple[Path | None, bool]:
+    """(file or package folder, is_package) of a top-level module, without importing it."""
+    spec = importlib.util.find_spec(top)
+    if spec is None:
+        return None, False
+    if spec.submodule_search_locations:
+        return Path(list(spec.submodule_search_locations)[0]), True
+    return (Path(spec.origin), False) if spec.origin else (None, False)
+
+
+def module_file(module: str) -> Path | None:
+    """The source file of ``module`` (a package's ``__init__.py``), found on disk; None if there is none."""
+    top, *rest = module.split(".")
+    loc, is_pkg = _top_location(top)
+    if loc is None:
+        return None
+    if not rest:
+        if not is_pkg:
+            return loc
+        return loc / "__init__.py" if (loc / "__init__.py").is_file() else None
+    if not is_pkg:
+        return None
+    base = loc.joinpath(*rest)
+    for cand in (base.with_suffix(".py"), base / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
+
+
+@dataclass(frozen=True)
+class CodeClosure:
+    """What a stage's results depend on in code: project module -> sha256 of its source, and the
+    installed distributions those modules import (or declare in ``__distributions__``)."""
+
+    modules: Mapping[str, str]
+    distributions: tuple[str, ...]
+
+    @property
+    def digest(self) -> str:
+        h = hashlib.sha256()
+        for mod in sorted(self.modules):
+            h.update(f"{mod}\0{self.modules[mod]}\0".encode())
+        return h.hexdigest()
+
+
+def _imports(tree: ast.Module, module: str, is_pkg: bool) -> tuple[set[str], set[str]]:
+    """(absolute module names imported anywhere in ``tree``, distributions named in ``__distributions__``)."""
+    names, dists = set(), set()
+    package = module if is_pkg else module.rpartition(".")[0]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = package.split(".")
+                base_parts = parts[: len(parts) - node.level + 1]
+                base = ".".join(base_parts + ([node.module] if node.module else []))
+            else:
+                base = node.module or ""
+            if base == "__future__":
+                continue
+            names.add(base)
+            names.update(f"{base}.{a.name}" for a in node.names if a.name != "*")
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "__distributions__"
+                                                for t in node.targets):
+            dists.update(ast.literal_eval(node.value))
+    return names, dists
+
+
+@lru_cache(maxsize=None)
+def code_closure(roots: tuple[str, ...], packages: tuple[str, ...], exclude: tuple[str, ...] = ()) -> CodeClosure:
+    """The project modules reachable by imports from ``roots`` (top-level packages ``packages``), minus
+    ``exclude`` (modules whose effect enters the key another way, such as the dataset schema, whose
+    validated values are hashed), and the distributions they import."""
+    from importlib.metadata import packages_distributions
+
+    dist_of = packages_distributions()
+    stdlib = sys.stdlib_module_names
+    modules: dict[str, str] = {}
+    dists: set[str] = set()
+    queue = list(roots)
+    while queue:
+        mod = queue.pop()
+        if mod in modules or mod in exclude:
+            continue
+        top = mod.split(".")[0]
+        if top not in packages:
+            if top not in stdlib and top in dist_of:
+                dists.update(dist_of[top])
+            continue
+        file = module_file(mod)
+        if file is None:  # "from pkg import name" where name is not a module
+            continue
+        data = file.read_bytes()
+        modules[mod] = hashlib.sha256(data).hexdigest()
+        parts = mod.split(".")
+        queue += [".".join(parts[:i]) for i in range(1, len(parts))]  # importing a.b.c runs a and a.b
+        names, declared = _imports(ast.parse(data, str(file)), mod, file.name == "__init__.py")
+        queue += sorted(names)
+        dists |= declared
+    return CodeClosure(modules=dict(sorted(modules.items())), distributions=tuple(sorted(dists)))
 
 
 @lru_cache(maxsize=None)

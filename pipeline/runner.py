@@ -1,8 +1,9 @@
 """Running the graph: plan, cache keys, staleness, atomic stage folders, recordings and the report.
 
-Cache key of a stage = sha256 of canonical JSON of: stage name, explicit version, hash of its code,
-versions of the numerical libraries, its parameters, the dataset-level values it reads, and the content
-hash of every input artifact. A stage is *cached* when its folder holds a manifest with that key and
+Cache key of a stage = sha256 of canonical JSON of: stage name, explicit version, hash of its code (the
+project modules its function and recorder import, transitively: ``pipeline.graph.code_closure``), the
+versions of the distributions that code imports, its parameters, the dataset-level values it reads, and
+the content hash of every input artifact. A stage is *cached* when its folder holds a manifest with that key and
 every file the manifest lists still has its recorded sha256; otherwise it is *stale* (with the reason)
 or *missing*. Stage folders are written under a temporary name and renamed into place, manifest last,
 so an interrupted or failed stage leaves no half entry.
@@ -21,10 +22,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from pipeline.artifacts import SourceFile, SourceFiles, content_hash, load_artifact, save_artifact
-from pipeline.config import load_toml, resolve_files, validate
-from pipeline.errors import ConfigError, InputError
-from pipeline.graph import NUMERICAL_LIBRARIES, PipelineSpec, StageSpec, code_hash, import_object, library_versions
+from contract.sources import SourceFile, SourceFiles
+from pipeline.artifacts import content_hash, load_artifact, save_artifact
+from pipeline.config import load_toml, locate_key, resolve_files, validate
+from contract.errors import ConfigError, InputError
+from pipeline.graph import PipelineSpec, StageSpec, code_closure, import_object, library_versions
 from pipeline.hashing import hash_file, hash_json
 
 MANIFEST = "manifest.json"
@@ -41,8 +43,9 @@ class Dataset:
 
 
 @dataclass
-class StageContext:
-    """What the runner lends a stage besides its data: parallelism and a progress reporter."""
+class RunContext:
+    """What the runner lends a stage besides its data (``contract.context.StageContext``): the threads it
+    may use and a progress reporter."""
 
     jobs: int = 1
     progress: Callable[[Iterable, str, int | None], Iterable] = lambda it, desc="", total=None: it
@@ -87,15 +90,13 @@ def load_dataset(pipeline: PipelineSpec, folder: Path) -> Dataset:
     data, text = load_toml(path)
     model = import_object(pipeline.config_model)
     pipeline.check()
-    pipeline.check_params(model.model_fields["params"].annotation)
+    pipeline.check_wiring(model)
     config = validate(model, data, text, path)
     return Dataset(folder=folder, toml_path=path, config=config, name=config.name or folder.resolve().name)
 
 
 def read_sources(ds: Dataset) -> SourceFiles:
     patterns, allow_outside, key = ds.config.input_files()
-    from pipeline.config import locate_key
-
     line = locate_key(ds.toml_path.read_text(), key.split("."))
     where = f"{ds.toml_path}:{line}: key '{key}'" if line else f"{ds.toml_path}: key '{key}'"
     files = resolve_files(ds.folder, patterns, allow_outside, where)
@@ -125,17 +126,27 @@ def _jsonable(obj: Any) -> Any:
     return obj
 
 
-def stage_key(spec: StageSpec, ds: Dataset, input_hashes: dict[str, str]) -> tuple[str, dict]:
+def stage_code(pipeline: PipelineSpec, spec: StageSpec):
+    """The code closure of a stage: its function's and its recorder's modules and all they import."""
+    roots = tuple(p.partition(":")[0] for p in (spec.func, spec.record) if p)
+    schema = pipeline.config_model.partition(":")[0]  # hashed through the values it validates
+    return code_closure(roots, pipeline.packages, (schema,) if schema not in roots else ())
+
+
+def stage_key(pipeline: PipelineSpec, spec: StageSpec, ds: Dataset, input_hashes: dict[str, str]) -> tuple[str, dict]:
+    code = stage_code(pipeline, spec)
     parts = {
         "stage": spec.name,
         "version": spec.version,
-        "code": code_hash(spec.code or (spec.func.partition(":")[0],)),
-        "libraries": library_versions(tuple(NUMERICAL_LIBRARIES) + tuple(spec.libraries)),
+        "code": code.digest,
+        "code_modules": dict(code.modules),
+        "libraries": library_versions(code.distributions),
         "params": _jsonable(_params(ds, spec)),
         "config": {k: _jsonable(v) for k, v in _config_parts(ds, spec).items()},
         "inputs": dict(sorted(input_hashes.items())),
     }
-    return hash_json(parts), parts
+    key = hash_json({k: v for k, v in parts.items() if k != "code_modules"})  # the digest covers them
+    return key, parts
 
 
 def _read_manifest(folder: Path) -> dict | None:
@@ -161,9 +172,16 @@ def _why_stale(old: dict, parts: dict) -> str:
     if old.get("version") != parts["version"]:
         reasons.append(f"stage version {old.get('version')} -> {parts['version']}")
     if old.get("code_hash") != parts["code"]:
-        reasons.append("stage code changed")
+        o, n = old.get("code_modules") or {}, parts["code_modules"]
+        edited = sorted(m for m in set(o) & set(n) if o[m] != n[m])
+        added, gone = sorted(set(n) - set(o)), sorted(set(o) - set(n))
+        what = ([f"{m} edited" for m in edited] + [f"{m} now imported" for m in added]
+                + [f"{m} no longer imported" for m in gone])
+        reasons.append(f"code changed: {', '.join(what)}" if what else "code changed")
     if old.get("libraries") != parts["libraries"]:
-        changed = [k for k in parts["libraries"] if (old.get("libraries") or {}).get(k) != parts["libraries"][k]]
+        o, n = old.get("libraries") or {}, parts["libraries"]
+        changed = [f"{k} {o.get(k, 'absent')} -> {n.get(k, 'absent')}" for k in sorted(set(o) | set(n))
+                   if o.get(k) != n.get(k)]
         reasons.append(f"library versions changed ({', '.join(changed)})")
     for section in ("params", "config"):
         o, n = old.get(section) or {}, parts[section]
@@ -189,14 +207,21 @@ class Runner:
         self.out_dir = Path(out_root) / self.ds.name
         self.jobs = jobs
         self.console = console
-        self.sources = read_sources(self.ds)
-        self.refs: dict[str, ArtifactRef] = {
-            "files": ArtifactRef("files", "pipeline.artifacts:SourceFiles", content_hash(self.sources),
-                                 value=self.sources)
-        }
-        # One recording id per dataset and raw data, so the viewer merges every stage of the run.
-        self.recording_id = str(uuid.uuid5(uuid.NAMESPACE_URL,
-                                           f"{pipeline.app_id}/{self.ds.name}/{self.refs['files'].hash}"))
+        self._refs: dict[str, ArtifactRef] | None = None
+
+    @property
+    def refs(self) -> dict[str, ArtifactRef]:
+        """Artifacts known so far; the raw files are read on first use (``lfd view`` never reads them)."""
+        if self._refs is None:
+            sources = read_sources(self.ds)
+            self._refs = {"files": ArtifactRef("files", "contract.sources:SourceFiles", content_hash(sources),
+                                               value=sources)}
+        return self._refs
+
+    @property
+    def recording_id(self) -> str:
+        """One recording id per dataset and raw data, so the viewer merges every stage of the run."""
+        return str(uuid.uuid5(uuid.NAMESPACE_URL, f"{self.pipeline.app_id}/{self.ds.name}/{self.refs['files'].hash}"))
 
     # -- planning ---------------------------------------------------------------------------------
     def _state(self, spec: StageSpec, upstream_stale: str = "") -> StageState:
@@ -205,7 +230,7 @@ class Runner:
             manifest = _read_manifest(folder)
             status = "stale" if manifest else "missing"
             return StageState(spec, None, status, upstream_stale or "an input is not computed", manifest)
-        key, parts = stage_key(spec, self.ds, {i: self.refs[i].hash for i in spec.inputs})
+        key, parts = stage_key(self.pipeline, spec, self.ds, {i: self.refs[i].hash for i in spec.inputs})
         manifest = _read_manifest(folder)
         if manifest is None:
             return StageState(spec, key, "missing", "never run", None, key_parts=parts)
@@ -237,9 +262,11 @@ class Runner:
         plan = self.pipeline.upstream(only) if only else self.pipeline.stages
         states = []
         for spec in plan:
+            t0 = time.perf_counter()
             st = self._state(spec)
             if st.status == "cached" and not (force and (only is None or spec.name == only)):
                 self._adopt(st)
+                st.seconds = time.perf_counter() - t0  # checking the cache entry; the manifest has the original
                 self._say(f"[green]cached[/] {spec.name}")
             else:
                 reason = "forced" if st.status == "cached" else st.reason
@@ -270,13 +297,15 @@ class Runner:
         params = _params(self.ds, spec)
         parts = _config_parts(self.ds, spec)
         inputs = {i: self.refs[i].get() for i in spec.inputs}
-        ctx = StageContext(jobs=self.jobs, progress=self._progress)
+        ctx = RunContext(jobs=self.jobs, progress=self._progress)
         try:
             outputs, metrics = func(**inputs, params=params, ctx=ctx, **parts)
         except InputError:
             raise
-        except ConfigError as e:  # a stage found a dataset key it cannot use: name the file
-            raise ConfigError(f"{self.ds.toml_path}: {e}") from None
+        except ConfigError as e:  # a stage found a dataset key it cannot use: name the file and the line
+            line = locate_key(self.ds.toml_path.read_text(), e.key) if e.key else None
+            where = f"{self.ds.toml_path}:{line}" if line else f"{self.ds.toml_path}"
+            raise ConfigError(f"{where}: {e}", e.key) from None
         except Exception as e:  # a bug, not bad input: exit 1 with the stage named
             raise StageFailure(spec.name, e) from e
         t_compute = time.perf_counter() - t0
@@ -304,6 +333,7 @@ class Runner:
                 "version": spec.version,
                 "key": st.key,
                 "code_hash": st.key_parts["code"],
+                "code_modules": st.key_parts["code_modules"],
                 "libraries": st.key_parts["libraries"],
                 "params": st.key_parts["params"],
                 "config": st.key_parts["config"],
@@ -344,28 +374,39 @@ class Runner:
         rec.disconnect()
         return path
 
+    def _verdicts(self, states: list[StageState]) -> tuple[dict[str, dict], str]:
+        """Scenario name -> verdict from the stage the graph says judges them, and why there are none."""
+        judge = next((s for s in self.pipeline.stages if s.verdicts), None)
+        if judge is None:
+            return {}, "not evaluated: no stage of this pipeline judges scenarios"
+        if judge.name not in {st.spec.name for st in states} or judge.verdicts not in self.refs:
+            return {}, f"not evaluated: stage '{judge.name}' did not run (see --only)"
+        return {v["scenario"]: v for v in self.refs[judge.verdicts].get().verdicts()}, \
+            f"not judged by stage '{judge.name}'"
+
     def _write_report(self, states: list[StageState]) -> None:
-        verdicts = {}
-        for st in states:
-            for v in ((st.manifest or {}).get("metrics") or {}).get("verdicts", []):
-                verdicts[v["scenario"]] = v
+        verdicts, missing = self._verdicts(states) if self.pipeline.scenarios else ({}, "")
         scenarios = []
-        for sc in getattr(self.ds.config, "scenarios", None) or []:
+        for sc in (getattr(self.ds.config, self.pipeline.scenarios) if self.pipeline.scenarios else ()) or ():
             d = _jsonable(sc)
-            v = verdicts.get(d.get("name"))
-            d["verdict"] = v if v else {"met": None, "outcome": "not evaluated: no stage of this pipeline "
-                                                              "evaluates scenarios yet"}
+            d["verdict"] = verdicts.get(d.get("name")) or {"met": None, "outcome": missing}
             scenarios.append(d)
+        met = [s["verdict"]["met"] for s in scenarios]
+        warnings = [{"stage": st.spec.name, "warning": w} for st in states
+                    for w in ((st.manifest or {}).get("metrics") or {}).get("warnings", [])]
         report = {
             "dataset": self.ds.name,
             "dataset_folder": str(self.ds.folder),
             "recording_id": self.recording_id,
             "stages": [{"stage": st.spec.name, "status": st.status, "reason": st.reason, "key": st.key,
-                        "seconds": st.seconds,
+                        "seconds": round(st.seconds, 4),
+                        "computed_seconds": (st.manifest or {}).get("seconds"),
                         "metrics_summary": ((st.manifest or {}).get("metrics") or {}).get("summary")}
                        for st in states],
+            "warnings": warnings,
             "scenarios": scenarios,
-            "all_met": all(s["verdict"]["met"] is not False for s in scenarios),
+            # True: every scenario judged and met; False: one missed; None: some were not judged.
+            "all_met": False if False in met else (None if None in met else True),
         }
         self.out_dir.mkdir(parents=True, exist_ok=True)
         _write_json_atomic(self.out_dir / "report.json", report)
@@ -379,10 +420,27 @@ class StageFailure(RuntimeError):
         super().__init__(f"stage '{stage}' failed: {type(error).__name__}: {error}\n{tb}")
 
 
+def _json_value(obj: Any) -> Any:
+    """numpy scalars and arrays as JSON numbers and lists (``default=str`` would write them as strings)."""
+    import numpy as np
+
+    if isinstance(obj, (np.bool_, np.integer, np.floating)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"{type(obj).__name__} is not JSON serialisable: {obj!r}")
+
+
 def _write_json_atomic(path: Path, obj: Any) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(obj, indent=1, sort_keys=False, allow_nan=False, default=str))
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(obj, indent=1, sort_keys=False, allow_nan=False, default=_json_value))
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
-__all__ = ["Runner", "StageContext", "StageFailure", "load_dataset"]
+__all__ = ["Runner", "RunContext", "StageFailure", "load_dataset"]

@@ -15,6 +15,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+#: Read as data (the URDF and meshes), never imported: named here so that cache keys carry its version.
+__distributions__ = ("example-robot-data",)
+
 BAXTER_URDF = "cmeel.prefix/share/example-robot-data/robots/baxter_description/urdf/baxter.urdf"
 
 

@@ -26,15 +26,8 @@ from typing import Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-SOURCE_FORMATS = ("lasa", "kinect_csv", "ntu_skeleton", "baxter_csv", "kuka_fri", "mcap", "csv")
+from stages.units import UNIT_TO_SI
 
-#: Units a plain CSV may declare, with the SI unit and factor they are converted to.
-UNIT_TO_SI = {
-    "m": ("m", 1.0), "cm": ("m", 1e-2), "mm": ("m", 1e-3),
-    "rad": ("rad", 1.0), "deg": ("rad", 3.141592653589793 / 180.0),
-    "m/s": ("m/s", 1.0), "rad/s": ("rad/s", 1.0), "N": ("N", 1.0), "Nm": ("N m", 1.0), "1": ("1", 1.0),
-}
-TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
 
 class _Model(BaseModel):

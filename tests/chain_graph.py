@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from pipeline.errors import InputError
+from contract.errors import InputError
 from pipeline.graph import PipelineSpec, StageSpec
 
 CALLS: dict[str, int] = {"a": 0, "b": 0, "c": 0}
@@ -89,12 +89,11 @@ def stage_c(vb, *, params, ctx):
 
 def stages(version_b: int = 1):
     return (
-        StageSpec("a", 1, "chain_graph:stage_a", ("files",), {"va": "chain_graph:Vec"}, config=("label",),
-                  code=("chain_graph",)),
-        StageSpec("b", version_b, "chain_graph:stage_b", ("va",), {"vb": "chain_graph:Vec"}, code=("chain_graph",)),
-        StageSpec("c", 1, "chain_graph:stage_c", ("vb",), {"vc": "chain_graph:Vec"}, code=("chain_graph",)),
+        StageSpec("a", 1, "chain_graph:stage_a", ("files",), {"va": "chain_graph:Vec"}, config=("label",)),
+        StageSpec("b", version_b, "chain_graph:stage_b", ("va",), {"vb": "chain_graph:Vec"}),
+        StageSpec("c", 1, "chain_graph:stage_c", ("vb",), {"vc": "chain_graph:Vec"}),
     )
 
 
 PIPELINE = PipelineSpec(app_id="lfd-test", config_model="chain_graph:Config", external=("files",),
-                        stages=stages())
+                        stages=stages(), packages=("chain_graph",))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.errors import ConfigError
+from contract.errors import ConfigError
 from stages.dmp import Primitive, scenario_rollout
 from stages.schema import DmpParams, Scenario
 

@@ -14,7 +14,7 @@ from conftest import ROOT, write_dataset
 from pipeline.runner import Runner
 from stages import dtw_align
 from stages.dtw_align.align import dba, distance_matrix, medoid, project
-from stages.dtw_align.kernel import dtw_distance, dtw_path
+from kernels.dtw import dtw_distance, dtw_path
 from stages.graph import PIPELINE
 from stages.schema import DtwAlignParams
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stages.dtw_align.kernel import (accumulated_cost_matrix, band_cells, dtw_distance, dtw_path, path_cost,
+from kernels.dtw import (accumulated_cost_matrix, band_cells, dtw_distance, dtw_path, path_cost,
                                      znormalize)
 
 dtaidistance = pytest.importorskip("dtaidistance")

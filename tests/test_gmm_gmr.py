@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 
 from conftest import ROOT
 from pipeline.runner import Runner
-from stages.gmm_gmr.em import em, em_numpy
-from stages.gmm_gmr.gmr import gmr
-from stages.gmm_gmr.mixture import bic, n_parameters, time_based_init
+from kernels.em import em, em_numpy
+from kernels.gmr import gmr
+from kernels.mixture import bic, n_parameters, time_based_init
 from stages.graph import PIPELINE
 
 
@@ -70,8 +70,9 @@ def two_route_demos(seed=0):
 
 @pytest.mark.parametrize("K", [10, 20])
 def test_time_floor_stops_collapsed_components_and_the_ripple_they_cause(K):
-    from stages.gmm_gmr.mixture import data_matrix, fit_kmeans_em
-    from stages.gmm_gmr.time_floor import regularisation, time_floor
+    from kernels.mixture import data_matrix
+    from stages.gmm_gmr.fit import fit_kmeans_em
+    from kernels.time_floor import regularisation, time_floor
 
     t, demos = two_route_demos()
     X, mean = data_matrix(t, demos), demos.mean(axis=0)
@@ -183,7 +184,7 @@ def _alignment(aligned, time):
 
 def test_held_out_scores_see_an_outlier_demo():
     from stages.bic_select import held_out
-    from stages.gmm_gmr.mixture import data_matrix, fit_time_em
+    from kernels.mixture import data_matrix, fit_time_em
 
     rng = np.random.default_rng(3)
     t = np.linspace(0, 2, 200)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.errors import InputError
+from contract.errors import InputError
 from stages.ingest.normalise import normalise
 from stages.ingest.tables import RawDemo
 from stages.schema import IngestParams

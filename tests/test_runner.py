@@ -10,7 +10,7 @@ import pytest
 import chain_graph
 from chain_graph import CALLS, PIPELINE
 from conftest import write_dataset
-from pipeline.errors import ConfigError, InputError
+from contract.errors import ConfigError, InputError
 from pipeline.graph import PipelineSpec, StageSpec
 from pipeline.hashing import hash_arrays
 from pipeline.runner import Runner, StageFailure
@@ -80,7 +80,8 @@ def test_dataset_key_a_stage_reads_enters_its_key(ds, tmp_path):
 
 def test_version_bump_makes_stale(ds, tmp_path):
     run(ds, tmp_path / "o")
-    p2 = PipelineSpec(PIPELINE.app_id, PIPELINE.config_model, PIPELINE.external, chain_graph.stages(version_b=2))
+    p2 = PipelineSpec(PIPELINE.app_id, PIPELINE.config_model, PIPELINE.external, chain_graph.stages(version_b=2),
+                      packages=PIPELINE.packages)
     assert status(ds, tmp_path / "o", p2)["b"] == ("stale", "stage version 1 -> 2")
 
 
@@ -108,7 +109,8 @@ def test_manifest_contents(ds, tmp_path):
     run(ds, tmp_path / "o")
     m = json.loads((tmp_path / "o" / "ds" / "a" / "manifest.json").read_text())
     assert m["stage"] == "a" and m["version"] == 1 and len(m["key"]) == 64
-    assert set(m["libraries"]) >= {"numpy", "scipy", "scikit-learn", "pybullet"}
+    assert {"numpy", "pydantic"} <= set(m["libraries"])  # what chain_graph imports
+    assert set(m["code_modules"]) == {"chain_graph"} and m["code_hash"]
     assert m["params"] == {"offset": 0.0} and m["config"] == {"label": "x"}
     assert set(m["inputs"]) == {"files"} and set(m["outputs"]) == {"va"}
     assert set(m["files"]) == {"va.npz", "va.json"} and all(len(h) == 64 for h in m["files"].values())
@@ -136,7 +138,7 @@ def test_bad_input_in_a_stage_is_input_error(ds, tmp_path):
 
 
 def test_graph_is_checked_before_any_work(ds, tmp_path):
-    bad = PipelineSpec("t", PIPELINE.config_model, ("files",), (
+    bad = PipelineSpec("t", PIPELINE.config_model, ("files",), packages=PIPELINE.packages, stages=(
         StageSpec("a", 1, "chain_graph:stage_a", ("files",), {"va": "chain_graph:Vec"}, config=("label",)),
         StageSpec("c", 1, "chain_graph:stage_c", ("vb",), {"vc": "chain_graph:Vec"}),
         StageSpec("b", 1, "chain_graph:stage_b", ("va",), {"vb": "chain_graph:Vec"}),

@@ -28,25 +28,25 @@ each fold's fit against the demo it did not see, which flattens once the shape i
 quantity "within 5 % of the best K" is judged on).
 
 The fits add ``reg_covar`` to the diagonals and, if ``time_reg`` > 0, the floor on each component's
-spread in time that ``gmm_gmr`` applies (``stages.gmm_gmr.time_floor``); by default K is chosen on the
+spread in time that ``gmm_gmr`` applies (``kernels.time_floor``); by default K is chosen on the
 plain GMM (with the floor the held-out likelihood keeps rising with K to the top of the range).
 
 Speed: the fits use every k-th sample (about ``samples_per_demo`` per demo; the likelihood is scaled
 back to all samples), a time-based initialisation (K equal time slices, next to the optimum on
-trajectory data) and an EM vectorised over components (``stages.gmm_gmr.em``).
+trajectory data) and an EM vectorised over components (``kernels.em``).
 """
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from stages.gmm_gmr.em import em, mean_log_likelihood
-from stages.gmm_gmr.gmr import gmr
-from stages.gmm_gmr.mixture import bic, data_matrix, fit_time_em, integrated_autocorrelation_time
-from stages.gmm_gmr.time_floor import regularisation
+from contract.context import jobs, track
+from kernels.em import em, mean_log_likelihood
+from kernels.gmr import gmr
+from kernels.mixture import bic, data_matrix, fit_time_em, integrated_autocorrelation_time
+from kernels.time_floor import regularisation
 from stages.schema import BicSelectParams
 from stages.types import Alignment, BicSelection
 
@@ -98,10 +98,9 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
                      cv_err=float(np.sqrt(np.mean(f_err ** 2))))
         return r
 
-    # The K are independent and the compiled EM releases the GIL: one thread per core.
-    track = ctx.track if ctx is not None else (lambda it, *a, **k: it)
-    with ThreadPoolExecutor(min(len(ks), os.cpu_count() or 1)) as pool:
-        rows = list(track(pool.map(score, ks), "BIC sweep", total=len(ks)))
+    # The K are independent and the compiled EM releases the GIL: as many threads as ``--jobs`` allows.
+    with ThreadPoolExecutor(min(len(ks), jobs(ctx))) as pool:
+        rows = list(track(ctx, pool.map(score, ks), "BIC sweep", total=len(ks)))
     col = {k: [r[k] for r in rows] for k in rows[0]}
     naive, ess, ll, err = col["naive"], col["ess"], col["ll"], col["err"]
     cv_ll, cv_se, cv_err = col.get("cv_ll", []), col.get("cv_se", []), col.get("cv_err", [])

@@ -1,15 +1,15 @@
 """Stage ``dmp`` (paper eqs 24-27): a discrete DMP learned from the GMR trajectory (RBF encoding) or
 from the forcing terms of all aligned demos (the paper's GMM/GMR encoding), its reproduction, and one
 generalised trajectory per scenario of the dataset (new start / goal / offset, spatial scale, time
-scale, obstacles). The maths is in ``stages.dmp.kernel``."""
+scale, obstacles). The maths is in ``kernels.dmp``."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import ConfigError
-from stages.dmp import kernel as kn
-from stages.dtw_align.kernel import dtw_distance
+from contract.errors import ConfigError
+from kernels import dmp as kn
+from kernels.dtw import dtw_distance
 from stages.schema import DmpParams, Scenario
 from stages.types import Alignment, DmpResult, Rollout, Trajectory
 
@@ -35,14 +35,16 @@ class Primitive:
     def from_demos(cls, t, demos, params: DmpParams, ref=None):
         """The paper's encoding: a GMM over (s, f_1..f_C) of every aligned demo's forcing term, f(s) by
         GMR. Start, goal and duration from ``ref`` (n, C) (the GMR trajectory) or the demos' mean."""
-        from stages.gmm_gmr.mixture import fit_gmm
+        from kernels.mixture import fit_time_em
 
         ref = demos.mean(axis=0) if ref is None else ref
         self = cls(params, float(t[-1] - t[0]), ref[0].copy(), ref[-1].copy())
         s = kn.phase(t - t[0], self.tau, params.alpha)
         rows = [np.c_[s, kn.forcing_target(t, d, self.tau, params.alpha, self.K, self.D)] for d in demos]
-        g = fit_gmm(np.concatenate(rows), params.gmr_components, reg=1e-8, seed=params.seed, init="time")
-        self.gmm = (g.weights_, g.means_, g.covariances_)
+        # Time-based initialisation (K slices of s) and the compiled EM (scikit-learn's updates and stopping
+        # rule: tol 1e-4 on the mean log-likelihood, at most 200 iterations).
+        w, mu, S, _ = fit_time_em(np.concatenate(rows), params.gmr_components, reg=1e-8, max_iter=200, tol=1e-4)
+        self.gmm = (w, mu, S)
         return self
 
     def forcing(self, s):
@@ -70,7 +72,7 @@ class Primitive:
     def _forcing(self, s):
         if self.gmm is None:
             return kn.rbf_features(s, self.centres, self.widths) @ self.weights
-        from stages.gmm_gmr.gmr import gmr
+        from kernels.gmr import gmr
 
         w, mu, cov = self.gmm
         f, _, _ = gmr(w, mu, cov, np.asarray(s)[:, None], [0], list(range(1, mu.shape[1])))

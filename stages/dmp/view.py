@@ -7,8 +7,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from stages.ingest.view import _palette, xyz_columns
-from stages.ingest.view import xyz as xyz_of
+from stages.viewkit import palette, xyz_columns
+from stages.viewkit import xyz as xyz_of
 from stages.types import Alignment, DmpResult
 
 
@@ -28,7 +28,7 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, scenarios=(), **_) -> rr
         rec.log("/world/demos", rr.LineStrips3D([xyz(a) for a in al.aligned], radii=0.0008,
                                                 colors=[(120, 120, 120)]), static=True)
     for k, r in enumerate(res.rollouts):
-        color = (255, 255, 255) if k == 0 else _palette(k)
+        color = (255, 255, 255) if k == 0 else palette(k)
         times = rr.TimeColumn("time", duration=r.time)
         for qty, arr in (("position", r.x), ("velocity", r.v), ("acceleration", r.a)):
             for c, name in enumerate(ch):

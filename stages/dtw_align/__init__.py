@@ -12,16 +12,17 @@ import time
 
 import numpy as np
 
-from pipeline.errors import InputError
+from contract.context import jobs as n_jobs
+from contract.errors import InputError
 from stages.dtw_align.align import dba, distance_matrix, medoid, project
-from stages.dtw_align.kernel import dtw_path, warmup
+from kernels.dtw import dtw_path, warmup
 from stages.schema import DtwAlignParams
 from stages.types import Alignment, Demonstrations
 
 
 def run(motions: Demonstrations, *, params: DtwAlignParams, ctx=None):
     demos = motions
-    jobs = getattr(ctx, "jobs", 1)
+    jobs = n_jobs(ctx)
     if len(demos.demos) < 1:
         raise InputError("dtw_align: no demonstrations to align")
     compile_s = warmup()

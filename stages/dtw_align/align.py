@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stages.dtw_align.kernel import dtw_distance, dtw_path
+from kernels.dtw import dtw_distance, dtw_path
 
 
 def distance_matrix(series: list[np.ndarray], *, band=None, jobs: int = 1) -> np.ndarray:

@@ -7,8 +7,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from stages.dtw_align.kernel import accumulated_cost_matrix
-from stages.ingest.view import _palette
+from kernels.dtw import accumulated_cost_matrix
+from stages.viewkit import palette
 from stages.types import Alignment, Demonstrations
 
 TIMELINE = "time"
@@ -45,7 +45,7 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, params=None, **_) -> rrb
         for k, d in enumerate(demos.demos):
             for kind, t, v in (("raw", d.time, d.values[:, i]), ("aligned", al.time, al.aligned[k, :, i])):
                 path = f"/plots/{kind}/{ch}/{d.name}"
-                rec.log(path, rr.SeriesLines(names=d.name, colors=[_palette(k)]), static=True)
+                rec.log(path, rr.SeriesLines(names=d.name, colors=[palette(k)]), static=True)
                 rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
                                  columns=rr.Scalars.columns(scalars=v))
         path = f"/plots/aligned/{ch}/reference"

@@ -2,7 +2,7 @@
 initialisation then EM (full covariances, ``reg_covar`` on the diagonals), and GMR at the reference's
 time base: the synthesised mean trajectory and its covariance at every sample.
 
-``time_reg`` puts a floor under each component's spread in time (``stages.gmm_gmr.time_floor``: by
+``time_reg`` puts a floor under each component's spread in time (``kernels.time_floor``: by
 default the standard deviation of one of K equal time slices): without it EM shrinks components onto
 DTW's repeated samples or onto one demo where the demos disagree (time standard deviations down to
 sqrt(reg_covar) = 1 ms), and the GMR mean ripples between them. Measured on the 30 LASA shapes, K = 20,
@@ -10,18 +10,19 @@ reproduction against the aligned demos' mean: median 2.29 / worst 22.1 mm withou
 mm with it (the value 1.0 was picked after a scan of 0-1 on these shapes: 0.5 gives 1.54 / 21.0).
 
 ``em = "compiled"`` (default) runs scikit-learn's ``KMeans`` for the initial partition and the compiled
-EM of ``stages.gmm_gmr.em_kernel`` (the same updates as scikit-learn's, checked in the tests, without
+EM of ``kernels.em_compiled`` (the same updates as scikit-learn's, checked in the tests, without
 its per-component Python loops); ``em = "sklearn"`` runs ``GaussianMixture`` itself."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import InputError
+from contract.errors import InputError
 
-from stages.gmm_gmr.gmr import gmr
-from stages.gmm_gmr.mixture import data_matrix, fit_gmm, fit_kmeans_em
-from stages.gmm_gmr.time_floor import regularisation, time_floor
+from kernels.gmr import gmr
+from kernels.mixture import data_matrix
+from stages.gmm_gmr.fit import fit_gmm, fit_kmeans_em
+from kernels.time_floor import regularisation, time_floor
 from stages.schema import GmmGmrParams
 from stages.types import Alignment, BicSelection, GaussianMixtureModel, Trajectory
 

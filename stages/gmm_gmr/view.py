@@ -7,7 +7,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from stages.ingest.view import _palette, xyz_columns
+from stages.viewkit import palette, xyz_columns
 from stages.types import Alignment, GaussianMixtureModel, Trajectory
 
 
@@ -29,7 +29,7 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, **_) -> rrb.Blueprint:
     times = rr.TimeColumn("time", duration=t)
     for c, ch in enumerate(tr.channels):
         sd = np.sqrt(np.maximum(tr.cov[:, c, c], 0))
-        series = [(f"demo_{k}", a[:, c], _palette(k), 1.0) for k, a in enumerate(al.aligned)]
+        series = [(f"demo_{k}", a[:, c], palette(k), 1.0) for k, a in enumerate(al.aligned)]
         series += [("gmr_mean", tr.mean[:, c], (255, 255, 255), 3.0)]
         for ks in (1, 2):
             series += [(f"plus_{ks}sigma", tr.mean[:, c] + ks * sd, (255, 255, 255), 1.0),
@@ -41,7 +41,7 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, **_) -> rrb.Blueprint:
         a_scale = float(np.ptp(al.aligned[:, :, c])) / max(float(np.ptp(t)), 1e-12) or 1.0
         base = f"/planes/{ch}"
         rec.log(f"{base}/demos", rr.LineStrips2D([np.c_[a_scale * t, -a[:, c]] for a in al.aligned],
-                                                 colors=[_palette(k) for k in range(len(al.aligned))],
+                                                 colors=[palette(k) for k in range(len(al.aligned))],
                                                  radii=0.001 * float(np.ptp(al.aligned[:, :, c]) or 1.0)), static=True)
         rec.log(f"{base}/gmr_mean", rr.LineStrips2D([np.c_[a_scale * t, -tr.mean[:, c]]], colors=[(255, 255, 255)]),
                 static=True)
@@ -60,7 +60,7 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, **_) -> rrb.Blueprint:
         camera = any("." in c for c in tr.channels)
         rec.log("/world", rr.ViewCoordinates.LUF if camera else rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log("/world/demos", rr.LineStrips3D([xyz(a) for a in al.aligned], radii=0.001,
-                                                colors=[_palette(k) for k in range(len(al.aligned))]), static=True)
+                                                colors=[palette(k) for k in range(len(al.aligned))]), static=True)
         rec.log("/world/gmr_mean", rr.LineStrips3D([xyz(tr.mean)], radii=0.002, colors=[(255, 255, 255)]), static=True)
         sel = [1 + ix, 1 + iy] + ([1 + iz] if iz is not None else [])
         centers = g.means[:, sel]

@@ -10,8 +10,9 @@ from pathlib import PurePosixPath
 
 import numpy as np
 
-from pipeline.artifacts import SourceFiles
-from pipeline.errors import InputError
+from contract.context import track
+from contract.sources import SourceFiles
+from contract.errors import InputError
 from stages.ingest import readers
 from stages.ingest.normalise import normalise
 from stages.schema import IngestParams, Source
@@ -86,8 +87,7 @@ def run(files: SourceFiles, *, params: IngestParams, source: Source, space: str,
         if r.channels != first.channels:
             raise InputError(f"{r.source}: channels {list(r.channels)} differ from {first.source}'s "
                              f"{list(first.channels)}; name the channels to keep with the dataset key 'channels'")
-    track = ctx.track if ctx is not None else (lambda it, *a, **k: it)
-    demos = tuple(normalise(r, params) for r in track(raws, "normalising demos"))
+    demos = tuple(normalise(r, params) for r in track(ctx, raws, "normalising demos"))
     out = Demonstrations(kind=first.kind, channels=first.channels, units=first.units, demos=demos,
                          joints=first.joints)
     per_demo = [{"name": d.name, "source": d.source, **d.stats} for d in demos]

@@ -12,7 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
-from pipeline.errors import InputError
+from contract.errors import InputError
 from stages.ingest.tables import RawDemo
 
 JOINT_STATE = "sensor_msgs/msg/JointState"

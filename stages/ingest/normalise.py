@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import InputError
+from contract.errors import InputError
 from stages.ingest.tables import RawDemo
 from stages.schema import IngestParams
 from stages.types import INFERRED, NOT_TRACKED, TRACKED, Demo

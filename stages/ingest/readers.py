@@ -13,9 +13,10 @@ from typing import Sequence
 
 import numpy as np
 
-from pipeline.errors import InputError
+from contract.errors import InputError
 from stages.ingest.tables import RawDemo, decode_text, numeric_table, split_csv
-from stages.schema import TIME_UNITS, UNIT_TO_SI, Source
+from stages.units import TIME_UNITS, UNIT_TO_SI
+from stages.schema import Source
 from stages.types import KINECT_JOINTS
 
 KINECT_TICK = 1e-7  # Kinect v2 timestamps count 100 ns ticks

@@ -7,6 +7,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from stages.viewkit import palette, xyz
 from stages.types import INFERRED, KINECT_BONES, KINECT_JOINTS, NOT_TRACKED, Demonstrations
 
 TIMELINE = "time"
@@ -16,34 +17,10 @@ ARM_JOINTS = ("ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft",
 STATE_COLORS = {2: (60, 200, 90), INFERRED: (250, 190, 40), NOT_TRACKED: (230, 50, 50)}
 
 
-def _palette(k: int) -> tuple[int, int, int]:
-    colors = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-              (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
-    return colors[k % len(colors)]
-
-
 def _plotted_channels(demos: Demonstrations) -> list[int]:
     if demos.kind != "skeleton":
         return list(range(len(demos.channels)))
     return [i for i, c in enumerate(demos.channels) if c.split(".")[0] in ARM_JOINTS]
-
-
-def xyz_columns(channels) -> list[int | None] | None:
-    """Indices of the x, y[, z] channels (``x``, ``y``, ``z`` or one joint's ``<J>.x``, ``<J>.y``,
-    ``<J>.z``); None where there is no Cartesian path to draw."""
-    names = list(channels)
-    for pre in [""] + sorted({n.rsplit(".", 1)[0] + "." for n in names if "." in n}):
-        if f"{pre}x" in names and f"{pre}y" in names:
-            return [names.index(f"{pre}{a}") if f"{pre}{a}" in names else None for a in "xyz"]
-    return None
-
-
-def xyz(channels, values: np.ndarray) -> np.ndarray | None:
-    """Positions (n, 3) of a Cartesian series (2-D drawings lie in z = 0), else None."""
-    cols = xyz_columns(channels)
-    if cols is None:
-        return None
-    return np.stack([values[:, c] if c is not None else np.zeros(len(values)) for c in cols], axis=1)
 
 
 def _xyz(demos: Demonstrations, values: np.ndarray) -> np.ndarray | None:
@@ -62,11 +39,11 @@ def record(rec: rr.RecordingStream, *, outputs, inputs=None, params=None, **_) -
         for i in plotted:
             path = f"/plots/{d.name}/{demos.channels[i]}"
             rec.log(path, rr.SeriesLines(names=f"{demos.channels[i]} [{demos.units[i]}]",
-                                         colors=[_palette(i)]), static=True)
+                                         colors=[palette(i)]), static=True)
             rec.send_columns(path, indexes=[times], columns=rr.Scalars.columns(scalars=d.values[:, i]))
         xyz = _xyz(demos, d.values)
         if xyz is not None:
-            rec.log(f"/world/demos/{d.name}/path", rr.LineStrips3D([xyz], colors=[_palette(k)], radii=0.0015,
+            rec.log(f"/world/demos/{d.name}/path", rr.LineStrips3D([xyz], colors=[palette(k)], radii=0.0015,
                                                                    labels=[d.name]), static=True)
             rec.send_columns(f"/world/demos/{d.name}/now", indexes=[times],
                              columns=rr.Points3D.columns(positions=xyz, radii=[0.006] * len(xyz)))
@@ -82,12 +59,12 @@ def _skeleton(rec, demos: Demonstrations, d, k: int) -> None:
     hands = [index[j] for j in ("HandLeft", "HandRight") if j in index]
     for h in hands:
         rec.log(f"/world/demos/{d.name}/trail_{demos.joints[h]}",
-                rr.LineStrips3D([pos[:, h]], colors=[_palette(k)], radii=0.002), static=True)
+                rr.LineStrips3D([pos[:, h]], colors=[palette(k)], radii=0.002), static=True)
     for f in range(d.n_samples):
         rec.set_time(TIMELINE, duration=float(d.time[f]))
         p = pos[f]
         rec.log(f"/world/demos/{d.name}/bones",
-                rr.LineStrips3D([[p[a], p[b]] for a, b in bones], colors=[_palette(k)], radii=0.008))
+                rr.LineStrips3D([[p[a], p[b]] for a, b in bones], colors=[palette(k)], radii=0.008))
         st = d.tracking[f] if d.tracking is not None else np.full(len(p), 2)
         rec.log(f"/world/demos/{d.name}/joints",
                 rr.Points3D(p, radii=0.015, colors=[STATE_COLORS[int(s)] for s in st],

@@ -26,7 +26,8 @@ import time
 import numpy as np
 from scipy.ndimage import median_filter
 
-from pipeline.errors import ConfigError, InputError
+from contract.context import track
+from contract.errors import ConfigError, InputError
 from stages.joint_angles import baxter as bx
 from stages.joint_angles.geometry import LEFT, RIGHT, arm_angles, body_frame, to_body, wrist_continuity
 from stages.joint_angles.tracking import bridge, fill_gaps, smooth
@@ -129,13 +130,12 @@ def run(demos: Demonstrations, *, params: JointAnglesParams, space: str, robot: 
                           f"channels such as HandRight.x/y/z)")
     side = params.arm
     fixed = dict(params.fixed)
-    track = ctx.track if ctx is not None else (lambda it, *a, **k: it)
     t0 = time.perf_counter()
     per, out_demos, per_metrics = [], [], []
     arm = bx.PyBulletArm()
     timing = {"angles": 0.0, "geometric": 0.0, "optimise": 0.0, "check": 0.0}
     try:
-        for d in track(demos.demos, "joint angles"):
+        for d in track(ctx, demos.demos, "joint angles"):
             t1 = time.perf_counter()
             a, counts = arm_of_demo(demos, d, params)
             target = bx.human_directions({k: a["points"][:, i] for i, k in enumerate(POINTS)})

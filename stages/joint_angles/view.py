@@ -10,7 +10,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from stages.ingest.view import _palette
+from stages.viewkit import palette
 from stages.joint_angles import baxter as bx
 from stages.joint_angles.geometry import ANGLES
 from stages.robots import chain
@@ -48,11 +48,11 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, params=None, **_) -> rrb
     for k, (name, p) in enumerate(zip(arm.names, arm.per_demo)):
         t = p["time"]
         for i in range(7):
-            _series(rec, f"/plots/{name}/angles/{ANGLES[i]}", t, p["angles"][:, i], ANGLES[i], _palette(i))
+            _series(rec, f"/plots/{name}/angles/{ANGLES[i]}", t, p["angles"][:, i], ANGLES[i], palette(i))
             _marks(rec, f"/plots/{name}/angles/{ANGLES[i]}_bridged", t, p["angles"][:, i], p["bridged"][:, i],
                    (255, 255, 255), f"{ANGLES[i]} bridged")
             j = arm.joints[i]
-            _series(rec, f"/plots/{name}/joints/{j}", t, p["q"][:, i], j, _palette(i))
+            _series(rec, f"/plots/{name}/joints/{j}", t, p["q"][:, i], j, palette(i))
             _marks(rec, f"/plots/{name}/joints/{j}_clamped", t, p["q"][:, i], p["clamped"][:, i], (255, 60, 60),
                    f"{j} clamped")
         other = "optimise" if arm.method == "geometric" else "geometric"
@@ -82,7 +82,7 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, params=None, **_) -> rrb
         for f in range(len(t)):
             rec.set_time(TIMELINE, duration=float(t[f]))
             rec.log(f"{base}/person/bones", rr.LineStrips3D([[person[f, a], person[f, b]] for a, b in bones],
-                                                           colors=[_palette(k)], radii=0.008))
+                                                           colors=[palette(k)], radii=0.008))
             rec.log(f"{base}/person/arm", rr.LineStrips3D([arm_pts[f, :4]], colors=[(255, 220, 60)], radii=0.014))
             rec.log(f"{base}/baxter/arm", rr.LineStrips3D([robot[f]], colors=[(200, 30, 30)], radii=0.02))
             origins, vecs, cols = [], [], []

@@ -1,4 +1,4 @@
-"""The EM loop of ``stages.gmm_gmr.em`` compiled with numba: per iteration one pass over the samples
+"""The EM loop of ``kernels.em`` compiled with numba: per iteration one pass over the samples
 for the E step (log-sum-exp per sample) and the sufficient statistics of the M step, with each
 component's Cholesky factor computed in place. Same updates as the numpy version, ~10x faster on the
 small-D, many-sample data of trajectories."""

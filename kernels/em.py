@@ -40,8 +40,8 @@ def reg_vector(reg, D: int) -> np.ndarray:
 
 
 def em(X, weights, means, covs, *, reg=1e-6, max_iter: int = 100, tol: float = 1e-3):
-    """EM (see ``em_numpy``), run by the compiled loop of ``stages.gmm_gmr.em_kernel``."""
-    from stages.gmm_gmr.em_kernel import em_loop
+    """EM (see ``em_numpy``), run by the compiled loop of ``kernels.em_compiled``."""
+    from kernels.em_compiled import em_loop
 
     X = np.ascontiguousarray(X, dtype=np.float64)
     w, mu, S = (np.array(a, dtype=np.float64) for a in (weights, means, covs))

@@ -53,8 +53,8 @@ def gmr(priors, means, covariances, u, in_idx, out_idx):
     S_oi = cov[:, oo[:, None], ii[None, :]]  # (K, O, I)
     S_oo = cov[:, oo[:, None], oo[None, :]]  # (K, O, O)
     mu_in, mu_out = means[:, ii], means[:, oo]
-    if len(ii) == 1:  # time or phase in: the compiled loop of stages.gmm_gmr.em_kernel
-        from stages.gmm_gmr.em_kernel import gmr_1d
+    if len(ii) == 1:  # time or phase in: the compiled loop of kernels.em_compiled
+        from kernels.em_compiled import gmr_1d
 
         var = S_in[:, 0, 0]
         gain1 = S_oi[:, :, 0] / var[:, None]

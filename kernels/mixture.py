@@ -3,11 +3,9 @@ initialisation, effective sample size, and BIC (paper eq 31)."""
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
-from stages.gmm_gmr.em import reg_vector
+from kernels.em import reg_vector
 
 
 def data_matrix(time: np.ndarray, aligned: np.ndarray, stride: int = 1) -> np.ndarray:
@@ -55,9 +53,9 @@ def integrated_autocorrelation_time(residuals: np.ndarray) -> float:
 
 
 def fit_time_em(X: np.ndarray, K: int, *, reg: float, max_iter: int = 100, tol: float = 1e-3):
-    """Time-based initialisation, then the vectorised EM of ``stages.gmm_gmr.em``; returns
+    """Time-based initialisation, then the vectorised EM of ``kernels.em``; returns
     (weights, means, covariances, mean log-likelihood history)."""
-    from stages.gmm_gmr.em import em
+    from kernels.em import em
 
     w, mu, prec = time_based_init(X, K, reg)
     return em(X, w, mu, np.linalg.inv(prec), reg=reg, max_iter=max_iter, tol=tol)
@@ -94,53 +92,6 @@ class FittedGMM:
         self.n_components = len(w)
 
     def score(self, X):
-        from stages.gmm_gmr.em import mean_log_likelihood
+        from kernels.em import mean_log_likelihood
 
         return mean_log_likelihood(X, self.weights_, self.means_, self.covariances_)
-
-
-def kmeans_init(X: np.ndarray, K: int, reg: float, seed: int):
-    """Hard k-means partition (scikit-learn ``KMeans``, as ``GaussianMixture(init_params="kmeans")``
-    does) turned into priors, means and covariances."""
-    from sklearn.cluster import KMeans
-
-    labels = KMeans(K, n_init=1, random_state=seed).fit(X).labels_
-    D = X.shape[1]
-    w, mu, S = np.zeros(K), np.zeros((K, D)), np.zeros((K, D, D))
-    for k in range(K):
-        sel = X[labels == k]
-        w[k] = len(sel) / len(X)
-        mu[k] = sel.mean(axis=0)
-        d = sel - mu[k]
-        S[k] = d.T @ d / max(len(sel), 1) + np.diag(reg_vector(reg, D))
-    return w, mu, S
-
-
-def fit_kmeans_em(X: np.ndarray, K: int, *, reg: float, seed: int, max_iter: int = 300, tol: float = 1e-6):
-    """The paper's GMM: k-means initialisation, then EM (the compiled loop, equal to scikit-learn's
-    updates; ``tol`` on the mean log-likelihood per sample)."""
-    from stages.gmm_gmr.em import em
-
-    w, mu, S = kmeans_init(X, K, reg, seed)
-    w, mu, S, hist = em(X, w, mu, S, reg=reg, max_iter=max_iter, tol=tol)
-    return FittedGMM(w, mu, S, hist, max_iter)
-
-
-def fit_gmm(X: np.ndarray, K: int, *, reg: float, seed: int, init: str = "kmeans", max_iter: int = 200,
-            tol: float = 1e-4):
-    """scikit-learn ``GaussianMixture`` (full covariances) with k-means or time-based initialisation."""
-    from sklearn.exceptions import ConvergenceWarning
-    from sklearn.mixture import GaussianMixture
-
-    kw = dict(init_params="kmeans")
-    if init == "time":
-        w, mu, prec = time_based_init(X, K, reg)
-        # with all three given, the responsibilities of init_params only seed shapes that are then
-        # overwritten: "random_from_data" spares a k-means run.
-        kw = dict(weights_init=w, means_init=mu, precisions_init=prec, init_params="random_from_data")
-    g = GaussianMixture(K, covariance_type="full", reg_covar=reg, random_state=seed, max_iter=max_iter,
-                        tol=tol, **kw)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        g.fit(X)
-    return g
