@@ -290,6 +290,13 @@ def code_closure(roots: tuple[str, ...], packages: tuple[str, ...], exclude: tup
     return CodeClosure(modules=dict(sorted(modules.items())), distributions=tuple(sorted(dists)))
 
 
+def forget_code() -> None:
+    """Drop the cached closures and module locations (for a process that edits or moves the code)."""
+    code_closure.cache_clear()
+    _top_location.cache_clear()
+    signature.cache_clear()
+
+
 @lru_cache(maxsize=None)
 def library_versions(names: tuple[str, ...]) -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
