@@ -73,63 +73,93 @@ def load_toml(path: Path) -> tuple[dict[str, Any], str]:
 
 
 def validate(model: type, data: dict[str, Any], text: str, path: Path, context: dict | None = None):
-    """Validate ``data`` against the pydantic ``model``; raise one ``ConfigError`` naming the file, the
-    line and the dotted key of the first problem (and how many more there are)."""
+    """Validate ``data`` against the pydantic ``model``, then ask the result for its ``problems()`` (what the
+    keys say together) if it has such a method. Raise one ``ConfigError`` that lists every problem, each
+    with the file, the line and the dotted key."""
     from pydantic import ValidationError
 
     try:
-        return model.model_validate(data, context=context)
+        config = model.model_validate(data, context=context)
     except ValidationError as e:
-        errors = e.errors()
-        err = errors[0]
-        loc = [p for p in err["loc"]]
+        found = [_describe(model, err) for err in e.errors()]
+    else:
+        found = [(list(loc), msg) for loc, msg in getattr(config, "problems", lambda: [])()]
+        if not found:
+            return config
+    located = []
+    for loc, msg in found:
         key = ".".join(str(p) if not isinstance(p, int) else f"[{p}]" for p in loc).replace(".[", "[")
         line = locate_key(text, loc)
         where = f"{path}:{line}" if line else str(path)
-        msg = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            msg = f"unknown key '{loc[-1]}'"
-            allowed = _allowed_keys(model, loc[:-1])
-            if allowed:
-                msg += f" (allowed here: {', '.join(allowed)})"
-        elif "input" in err and err["type"] not in ("missing", "value_error") and not isinstance(err["input"], dict):
-            msg += f", found {err['input']!r}"
-        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-        what = f"key '{key}': " if key else ""
-        raise ConfigError(f"{where}: {what}{msg}{more}") from None
+        located.append((line or 0, f"{where}: {f'key {key!r}: ' if key else ''}{msg}"))
+    lines = [ln for _, ln in sorted(located, key=lambda x: x[0])]  # in the order of the file
+    if len(lines) == 1:
+        raise ConfigError(lines[0])
+    raise ConfigError(f"{path}: {len(lines)} problems\n" + "\n".join(f"  {ln}" for ln in lines))
 
 
-def _allowed_keys(model: type, loc: Sequence[Any]) -> list[str]:
-    """Field names of the sub-model at ``loc``, for 'unknown key' messages."""
+def _describe(model: type, err: dict) -> tuple[list, str]:
+    """(the key's location in the file, a message) of one pydantic error."""
+    loc = _file_loc(model, err["loc"])
+    msg = err["msg"].removeprefix("Value error, ")
+    if err["type"] == "extra_forbidden":
+        msg = f"unknown key '{loc[-1]}'"
+        allowed = _allowed_keys(model, err["loc"][:-1])
+        if allowed:
+            msg += f" (allowed here: {', '.join(allowed)})"
+    elif err["type"] == "missing":
+        msg = "required here, and missing"
+    elif err["type"] == "union_tag_invalid":
+        loc = loc + [err["ctx"]["discriminator"].strip("'")]
+        msg = f"unknown {err['ctx']['discriminator'].strip(chr(39))} {err['ctx']['tag']!r}; one of " \
+              f"{err['ctx']['expected_tags']}"
+    elif "input" in err and err["type"] not in ("missing", "value_error") and not isinstance(err["input"], dict):
+        msg += f", found {err['input']!r}"
+    return loc, msg
+
+
+def _members(annotation: Any) -> list:
+    """The pydantic models an annotation may hold (through Optional, tuple, list, Union, Annotated)."""
     from typing import get_args
 
     from pydantic import BaseModel
 
-    current: Any = model
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for a in get_args(annotation) for m in _members(a)]
+
+
+def _walk(model: type, loc: Sequence[Any]) -> tuple[list, list]:
+    """A pydantic error location as a path of keys in the file, and the models that may sit there. The
+    tag pydantic inserts for a discriminated union (``source.csv.topic``) is not a key (``source.topic``)."""
+    out, current = [], [model]
     for part in loc:
         if isinstance(part, int):
+            out.append(part)
             continue
-        if not (isinstance(current, type) and issubclass(current, BaseModel)):
-            return []
-        field = current.model_fields.get(str(part))
-        if field is None:
-            return []
-        current = field.annotation
-        # unwrap Optional[...] / list[...] / tuple[...]
-        for _ in range(3):
-            if isinstance(current, type) and issubclass(current, BaseModel):
-                break
-            args = [a for a in get_args(current) if isinstance(a, type) and issubclass(a, BaseModel)]
-            if not args:
-                inner = [a for a in get_args(current) if a is not type(None)]
-                if not inner:
-                    break
-                current = inner[0]
-            else:
-                current = args[0]
-    if isinstance(current, type) and issubclass(current, BaseModel):
-        return sorted(current.model_fields)
-    return []
+        fields = [m for m in current if str(part) in m.model_fields]
+        if fields:
+            out.append(part)
+            current = _members(fields[0].model_fields[str(part)].annotation)
+            continue
+        tagged = [m for m in current if any(str(part) in getattr(f.annotation, "__args__", ())
+                                           for f in m.model_fields.values())]
+        if tagged and len(current) > 1:
+            current = tagged[:1]  # the union member this tag selects: not a key of its own
+            continue
+        out.append(part)
+        current = []
+    return out, current
+
+
+def _file_loc(model: type, loc: Sequence[Any]) -> list:
+    return _walk(model, loc)[0]
+
+
+def _allowed_keys(model: type, loc: Sequence[Any]) -> list[str]:
+    """Field names of the sub-model at ``loc`` (a pydantic location), for 'unknown key' messages."""
+    current = _walk(model, loc)[1]
+    return sorted(current[0].model_fields) if len(current) == 1 else []
 
 
 def resolve_files(folder: Path, patterns: Sequence[str], allow_outside: bool, where: str) -> list[Path]:

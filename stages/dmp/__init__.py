@@ -103,20 +103,22 @@ class Primitive:
                        x0=x0, goal=g)
 
 
-def _vector(sc: Scenario, key: str, value, C: int, channels) -> np.ndarray:
+def _vector(sc: Scenario, key: str, value, C: int, channels, where: tuple) -> np.ndarray:
     v = np.asarray(value, dtype=float)
     if v.shape != (C,):
         raise ConfigError(f"dataset key 'scenarios.{sc.name}.{key}': expected {C} values (one per channel "
-                          f"{list(channels)}), found {len(v)}")
+                          f"{list(channels)}), found {len(v)}", key=where + (key,))
     return v
 
 
-def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params: DmpParams):
+def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params: DmpParams, index: int = 0):
+    """The rollout of scenario ``sc`` (``scenarios[index]`` of the dataset, named in messages)."""
+    where = ("scenarios", index)
     C = len(channels)
-    g = prim.g if sc.goal is None else _vector(sc, "goal", sc.goal, C, channels)
+    g = prim.g if sc.goal is None else _vector(sc, "goal", sc.goal, C, channels, where)
     if sc.offset is not None:
-        g = g + _vector(sc, "offset", sc.offset, C, channels)
-    x0 = prim.x0 if sc.start is None else _vector(sc, "start", sc.start, C, channels)
+        g = g + _vector(sc, "offset", sc.offset, C, channels, where)
+    x0 = prim.x0 if sc.start is None else _vector(sc, "start", sc.start, C, channels, where)
     scale = 1.0 if sc.scale is None else float(sc.scale)
     if sc.scale is not None:  # the whole movement scaled about its goal (the system is linear in x - g)
         x0 = g + scale * (x0 - g)
@@ -125,9 +127,9 @@ def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params
     if sc.obstacle is not None:
         if space != "cartesian" or channels[:2] != ("x", "y"):
             raise ConfigError(f"dataset key 'scenarios.{sc.name}.obstacle': obstacles need a Cartesian "
-                              f"dataset whose channels start with x, y; found {list(channels)}")
-        o = sc.obstacle
-        size = (o.radius,) if o.kind in ("point", "sphere") else tuple(0.5 * np.asarray(o.size or (0, 0, 0)))
+                              f"dataset whose channels start with x, y; found {list(channels)}", key=where + ("obstacle",))
+        o = sc.obstacle  # the schema checked its shape: a box has a size, a sphere a radius
+        size = (o.radius or 0.0,) if o.kind in ("point", "sphere") else tuple(0.5 * np.asarray(o.size))
         obstacles.append((o.kind, tuple(o.center), size))
     r = prim.generate(x0=x0, g=g, tau=tau, scale=scale, obstacles=obstacles, clearance=params.clearance)
     return r
@@ -147,8 +149,8 @@ def run(synthesis: Trajectory, alignment: Alignment, *, params: DmpParams, scena
     err = np.sqrt(np.sum((rep_at_ref - target) ** 2, axis=1))
     rollouts = [rep]
     per = {}
-    for sc in scenarios:
-        r = scenario_rollout(prim, sc, synthesis.channels, space, params).renamed(sc.name)
+    for i, sc in enumerate(scenarios):
+        r = scenario_rollout(prim, sc, synthesis.channels, space, params, i).renamed(sc.name)
         rollouts.append(r)
         per[sc.name] = {"duration_s": float(r.time[-1]), "final_goal_error": float(np.linalg.norm(r.x[-1] - r.goal)),
                         "max_speed": float(np.linalg.norm(r.v, axis=1).max()),

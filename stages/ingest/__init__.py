@@ -6,8 +6,6 @@ through ``stages.ingest.normalise`` (time from zero, repeats removed, gaps count
 
 from __future__ import annotations
 
-from pathlib import PurePosixPath
-
 import numpy as np
 
 from contract.context import track
@@ -15,34 +13,14 @@ from contract.sources import SourceFiles
 from contract.errors import InputError
 from stages.ingest import readers
 from stages.ingest.normalise import normalise
-from stages.schema import IngestParams, Source
+from stages.schema import SKELETON_FORMATS, IngestParams, Source
 from stages.types import Demonstrations
 
 
 def read_demos(files: SourceFiles, source: Source, space: str, channels: tuple[str, ...]):
-    """Every raw demo of a dataset, as read (before normalisation)."""
-    if source.format == "lasa":
-        return readers.read_lasa(source.shape, channels)
-    out = []
-    for f in files.files:
-        name = PurePosixPath(f.name).stem
-        if source.format == "kinect_csv":
-            out.append(readers.read_kinect_csv(f.display, name, f.data))
-        elif source.format == "ntu_skeleton":
-            out.append(readers.read_ntu_skeleton(f.display, name, f.data, source.body, source.frame_rate))
-        elif source.format == "baxter_csv":
-            out.append(readers.read_baxter_csv(f.display, name, f.data, channels))
-        elif source.format == "kuka_fri":
-            out.append(readers.read_kuka_fri(f.display, name, f.data, channels))
-        elif source.format == "csv":
-            out.append(readers.read_plain_csv(f.display, name, f.data, source, channels, space))
-        elif source.format == "mcap":
-            from stages.ingest.mcap_io import read_mcap
-
-            out.append(read_mcap(f.display, name, f.data, source.topic, channels))
-        else:  # pragma: no cover - the schema admits no other format
-            raise InputError(f"unknown source format {source.format!r}")
-    if channels and source.format in ("kinect_csv", "ntu_skeleton"):
+    """Every raw demo of a dataset, as read (before normalisation), by its format's reader."""
+    out = readers.READERS[source.format](files, source, channels, space)
+    if channels and source.format in SKELETON_FORMATS:
         out = [readers.select_skeleton_channels(r, channels) for r in out]
     names = [d.name for d in out]
     dup = sorted({n for n in names if names.count(n) > 1})

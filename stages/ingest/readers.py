@@ -7,13 +7,14 @@ Formats and their quirks are described in ``../shared/data/README.md``; every re
 from __future__ import annotations
 
 import contextlib
+from pathlib import PurePosixPath
 import io
 import re
 from typing import Sequence
 
 import numpy as np
 
-from contract.errors import InputError
+from contract.errors import ConfigError, InputError
 from stages.ingest.tables import RawDemo, decode_text, numeric_table, split_csv
 from stages.units import TIME_UNITS, UNIT_TO_SI
 from stages.schema import Source
@@ -233,6 +234,9 @@ def read_plain_csv(display: str, name: str, data: bytes, source: Source, channel
     table = numeric_table(display, rows, linenos, header, f" (the header has {len(header)} columns)")
     ti = header.index(source.time_column)
     others = [h for h in header if h != source.time_column]
+    for k in sorted(set(source.units) - set(others)):
+        raise ConfigError(f"key 'source.units.{k}': {display}, line {hl}: no column '{k}' in the header {header} "
+                          f"(names are case-sensitive)", key=("source", "units", k))
     idx = [header.index(others[i]) for i in _select(display, channels, others, "its header")]
     chans = tuple(header[i] for i in idx)
     values = table[:, idx].copy()
@@ -263,3 +267,38 @@ def read_kuka_fri(display: str, name: str, data: bytes, channels: Sequence[str])
     return RawDemo(name=name, source=display, time=table[:, 0], values=table[:, 1:][:, idx],
                    records=np.asarray(linenos), channels=tuple(KUKA_JOINTS[i] for i in idx),
                    units=("rad",) * len(idx), kind="joint")
+
+
+# -- the registry: one reader per source format ---------------------------------------------------------
+#
+# A reader takes the raw files, the format's own model of the dataset's [source] table, the dataset's
+# channels and space, and returns the raw demos. Adding a format touches two files: its model in
+# ``stages.schema`` (a member of the ``Source`` union) and its reader here.
+
+def _per_file(read_one):
+    """A reader of the whole dataset from a reader of one file (its stem names the demo)."""
+
+    def read(files, source, channels, space):
+        return [read_one(f.display, PurePosixPath(f.name).stem, f.data, source, channels, space)
+                for f in files.files]
+
+    read.__doc__ = read_one.__doc__
+    return read
+
+
+def _read_mcap(display, name, data, source, channels, space):
+    from stages.ingest.mcap_io import read_mcap
+
+    return read_mcap(display, name, data, source.topic, channels)
+
+
+READERS = {
+    "lasa": lambda files, source, channels, space: read_lasa(source.shape, channels),
+    "kinect_csv": _per_file(lambda d, n, b, source, channels, space: read_kinect_csv(d, n, b)),
+    "ntu_skeleton": _per_file(lambda d, n, b, source, channels, space:
+                              read_ntu_skeleton(d, n, b, source.body, source.frame_rate)),
+    "baxter_csv": _per_file(lambda d, n, b, source, channels, space: read_baxter_csv(d, n, b, channels)),
+    "kuka_fri": _per_file(lambda d, n, b, source, channels, space: read_kuka_fri(d, n, b, channels)),
+    "mcap": _per_file(_read_mcap),
+    "csv": _per_file(lambda d, n, b, source, channels, space: read_plain_csv(d, n, b, source, channels, space)),
+}
