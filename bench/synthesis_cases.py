@@ -263,3 +263,48 @@ def lasa_all_cases(opts):
     yield Run("lasa_all_end_to_end", "composed peers (dtaidistance, sklearn BIC, gmr, movement_primitives)", None,
               extra={"timing": timing(t_peer), "repeats": n_peer, **summary(peer),
                      "chosen_k": ks}, **common)
+
+
+SINGLE_DEMO_RECORDINGS = {  # the real single-demonstration recordings in ../shared/data
+    "kuka_shake_txt": ('robot = "kuka_iiwa"\nspace = "joint"\n[source]\nformat = "kuka_fri"\n'
+                       'files = ["{data}/kuka_iiwa14/handguiding/shake.txt"]\nallow_outside = true\n'
+                       '[params.ingest]\ntrim_still = true\nstill_tolerance = 0.001\n'),
+    "baxter_greet": ('robot = "baxter"\nspace = "joint"\nchannels = ["left_s0", "left_s1", "left_e0", "left_e1", '
+                     '"left_w0", "left_w1", "left_w2", "left_gripper"]\n[source]\nformat = "baxter_csv"\n'
+                     'files = ["{data}/baxter/birl/greet.dat"]\nallow_outside = true\n'),
+    "baxter_explore": ('robot = "baxter"\nspace = "joint"\n[source]\nformat = "baxter_csv"\n'
+                       'files = ["{data}/baxter/learn_kinematics/Explore1JA.csv"]\nallow_outside = true\n'
+                       '[params.ingest]\ntrim_still = true\nstill_tolerance = 0.002\n'),
+}
+
+
+@case("synthesis")
+def bic_single_demo_cases(opts):
+    """The K rule on one demonstration (held-out time blocks) against ESS-BIC (the former fallback) on the
+    three real single-demo recordings: chosen K and its in-sample GMR error over the best K's in 1..30."""
+    from pipeline.runner import Runner
+    from stages import bic_select
+    from stages.graph import PIPELINE
+    from stages.schema import BicSelectParams
+
+    data = Path(__file__).resolve().parents[2] / "shared" / "data"
+    if not data.is_dir():
+        return
+    aligned = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, toml in SINGLE_DEMO_RECORDINGS.items():
+            folder = Path(tmp) / name
+            folder.mkdir()
+            (folder / "dataset.toml").write_text(toml.format(data=data))
+            r = Runner(PIPELINE, folder, Path(tmp) / "out")
+            r.run(only="dtw_align")
+            aligned[name] = r.refs["alignment"].get()
+    for name, A in aligned.items():
+        per = {}
+        for rule in ("cv", "ess"):
+            m = bic_select.run(A, params=BicSelectParams(rule=rule))[1]
+            per[rule] = {"k": m["summary"]["chosen_k"], "rule_used": m["summary"]["rule_used"],
+                         "in_sample_over_best": round(m["chosen_over_best_rmse"], 3),
+                         "best_k": m["best_gmr_rmse"]["k"], "warnings": m["warnings"]}
+        yield Run(f"bic_rule_one_demo_{name}", "ours (cv_blocks)", lambda A=A: bic_select.run(A, params=BicSelectParams()),
+                  n=A.aligned.shape[1], d=A.aligned.shape[2], repeat=3, memory=False, extra=per)

@@ -234,8 +234,14 @@ class BicSelectParams(_Model):
     k_min: int = Field(1, ge=1, le=200)
     k_max: int = Field(30, ge=1, le=200)
     rule: Literal["cv", "ess", "naive"] = Field("cv", description="cv: the K of greatest leave-one-demo-out "
-                                                "held-out log-likelihood; ess: least BIC with the effective "
-                                                "sample size; naive: least BIC, every sample independent")
+                                                "held-out log-likelihood (one demo: least GMR error on held-out "
+                                                "time blocks); ess: least BIC with the effective sample size; "
+                                                "naive: least BIC, every sample independent")
+    blocks: int = Field(40, ge=5, le=200, description="one demo: the contiguous time blocks of the held-out "
+                        "test (every fifth interior block held out per fold)")
+    block_samples: int = Field(300, ge=20, le=100000, description="one demo: about this many samples are fitted")
+    warn_ratio: float = Field(2.0, gt=1, description="warn when the chosen K's error is more than this times "
+                              "the best K's in the range")
     samples_per_demo: int = Field(100, ge=10, le=100000, description="the fits use every k-th sample so "
                                   "that about this many remain per demo (smooth demos carry far fewer "
                                   "effective samples; see n_effective in the manifest)")

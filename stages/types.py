@@ -199,6 +199,7 @@ class BicSelection:
     n_samples: int
     n_effective: float
     tau: float
+    warnings: tuple[str, ...] = ()
 
 
 @_arrays_dataclass

@@ -217,8 +217,28 @@ def test_bic_rules_and_single_demo_fallback():
         assert np.isfinite(b.cv_rmse).all() == (rule == "cv")
     out, m = bic_select.run(_alignment(demos[:1], t), params=BicSelectParams(k_max=12))
     b = out["bic"]
-    assert b.rule == "cv" and b.rule_used == "ess" and b.chosen_k == int(b.ks[np.argmin(b.bic_ess)])
-    assert "held_out" not in m
+    assert b.rule == "cv" and b.rule_used == "cv_blocks" and b.chosen_k == int(b.ks[np.argmin(b.cv_rmse)])
+    assert m["held_out"]["folds"] == "40 time blocks" and "held-out time blocks" in m["warnings"][0]
+
+
+def test_one_demo_keeps_its_detail_and_a_poor_k_is_a_warning():
+    """One smooth, strongly autocorrelated demo with six bumps (ESS-BIC's effective sample size is tiny and
+    it picks K = 1): the held-out blocks choose a K that follows the bumps; forcing ESS-BIC warns."""
+    from stages import bic_select
+    from stages.schema import BicSelectParams
+
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 6, 1200)
+    x = np.c_[0.1 * np.sin(2 * np.pi * t), 0.05 * np.cos(np.pi * t)] + 0.001 * rng.normal(size=(1200, 2))
+    al = _alignment(x[None], t)
+    out, m = bic_select.run(al, params=BicSelectParams())
+    b = out["bic"]
+    assert b.rule_used == "cv_blocks" and b.chosen_k >= 12  # two components or more per bump
+    assert m["chosen_over_best"]["ratio"] < 2 and len(m["warnings"]) == 1
+    out, m = bic_select.run(al, params=BicSelectParams(rule="ess"))
+    assert out["bic"].chosen_k <= 6 and m["chosen_over_best"]["ratio"] > 2
+    assert any(w.startswith(f"chosen K = {out['bic'].chosen_k} (ess) reproduces the demo (in sample)")
+               for w in m["warnings"]) and out["bic"].warnings == tuple(m["warnings"])
 
 
 def test_gmm_gmr_stage_on_lasa(lasa_run):

@@ -19,8 +19,21 @@ Three curves come from the same fits, and ``rule`` says which one chooses:
   Measured on all 30 LASA shapes: K = 3-27 (median 13) and the chosen K's held-out GMR error is within
   0.0-4.1 % of the best K's in 1..30 (``bench``; see the README).
 
-Ties go to the smaller K. With a single demonstration there is nothing to hold out: ``cv`` falls back
-to ``ess`` (``rule_used`` in the output and the manifest says so).
+Ties go to the smaller K. With a single demonstration there is no other demo to hold out, so ``cv``
+holds out contiguous blocks of time instead (``rule_used = "cv_blocks"``): the demo is cut into
+``blocks`` equal blocks, and fold f refits (warm-started EM) without the interior blocks b with
+b mod 5 = f, then the GMR is scored on them; K minimises the held-out GMR RMSE over all folds. The first and
+last blocks are always kept (the GMR would extrapolate there). The block length is the resolution the
+test can see: detail shorter than a block is not rewarded. Measured on the three real single-demo
+recordings in ``../shared/data`` (iiwa ``shake.txt``, Baxter ``greet.dat`` and ``Explore1JA.csv``) and on
+the first demo of each of the 30 LASA shapes, with about ``block_samples`` = 300 fitted samples: 20 blocks
+chose K = 30 / 7 / 11 (in-sample error 1.0 / 1.12 / 2.73x the best K's; LASA median 1.22x, worst 1.60x),
+40 blocks (the default) K = 28 / 6 / 25 (1.12 / 1.11 / 1.12x; LASA median 1.0x, worst 1.49x). ESS-BIC,
+the former fallback, picked K = 1 / 4 / 1 (17.8 / 1.04 / 5.5x).
+
+Whatever the rule, when the chosen K reproduces the demos much worse than the best K in the range
+(``warn_ratio``: held-out error with several demos, in-sample error with one) the stage says so in a
+warning that ``lfd run`` prints and the recording shows.
 
 The GMR reproduction error is reported two ways per K: in-sample (``gmr_rmse``: the GMR of the fit to
 all demos against the demos' mean, which keeps falling with K) and held out (``cv_rmse``: the GMR of
@@ -43,6 +56,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from contract.context import jobs, track
+from contract.errors import InputError
 from kernels.em import em, mean_log_likelihood
 from kernels.gmr import gmr
 from kernels.mixture import bic, data_matrix, fit_time_em, integrated_autocorrelation_time
@@ -69,6 +83,28 @@ def held_out(time, aligned, stride, fit, *, reg):
     return ll, np.sqrt(sq)
 
 
+def held_out_blocks(time, x, stride, fit, *, reg, n_blocks, n_folds=5):
+    """Blocked cross-validation of one demo ``x`` (n, C) for a GMM fit ``(w, mu, S)`` at the fit's stride:
+    per fold, EM warm-started from the fit without the interior blocks b with b mod n_folds = fold, then
+    the held-out samples' mean log-likelihood and squared GMR error. Returns (mean log-likelihood per fold,
+    pooled RMSE over all held-out samples)."""
+    ts, xs = np.asarray(time)[::stride], x[::stride]
+    X = np.c_[ts, xs]
+    D = X.shape[1]
+    block = np.minimum((np.arange(len(ts)) * n_blocks) // len(ts), n_blocks - 1)
+    ll, sq, n = [], 0.0, 0
+    for f in range(n_folds):
+        held = np.isin(block, [b for b in range(1, n_blocks - 1) if b % n_folds == f])
+        if not held.any():
+            continue
+        w, mu, S, _ = em(X[~held], *fit, reg=reg)
+        m, _, _ = gmr(w, mu, S, ts[held], [0], list(range(1, D)))
+        ll.append(mean_log_likelihood(X[held], w, mu, S))
+        sq += float(np.sum((m - xs[held]) ** 2))
+        n += int(held.sum())
+    return np.asarray(ll), float(np.sqrt(sq / max(n, 1)))
+
+
 def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
     al = alignment
     n_demos, L, C = al.aligned.shape
@@ -80,10 +116,16 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
     tau = integrated_autocorrelation_time(al.aligned - mean) if n_demos > 1 else \
         integrated_autocorrelation_time(np.diff(al.aligned, axis=1))
     n_eff = max(n / tau, 2.0)
-    rule_used = params.rule if (params.rule != "cv" or n_demos > 1) else "ess"
-    cv = rule_used == "cv"
-    fold_size = len(Xs) - len(Xs) // n_demos
-    ks = [K for K in range(params.k_min, params.k_max + 1) if K <= len(Xs) and not (cv and K > fold_size)]
+    rule_used = params.rule if (params.rule != "cv" or n_demos > 1) else "cv_blocks"
+    cv, blocks = rule_used == "cv", rule_used == "cv_blocks"
+    if blocks:  # one demo: more samples, so that every held-out block keeps a dozen or more
+        stride = max(1, L // params.block_samples)
+        Xs = data_matrix(al.time, al.aligned, stride)
+    fold_size = len(Xs) - len(Xs) // n_demos if cv else (len(Xs) * 3) // 4
+    ks = [K for K in range(params.k_min, params.k_max + 1) if K <= len(Xs) and not ((cv or blocks) and K > fold_size)]
+    if not ks:
+        raise InputError(f"bic_select: the aligned demos have {len(Xs)} fitted samples, fewer than k_min = "
+                         f"{params.k_min} components (params.bic_select.k_min)")
 
     def score(K):
         reg = regularisation(al.time, K, D, params.reg_covar, params.time_reg)
@@ -96,6 +138,11 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
             f_ll, f_err = held_out(al.time, al.aligned, stride, (w, mu, S), reg=reg)
             r.update(cv_ll=float(f_ll.mean()), cv_se=float(f_ll.std(ddof=1) / np.sqrt(n_demos)),
                      cv_err=float(np.sqrt(np.mean(f_err ** 2))))
+        elif blocks:
+            f_ll, f_err = held_out_blocks(al.time, al.aligned[0], stride, (w, mu, S), reg=reg,
+                                          n_blocks=params.blocks)
+            se = float(f_ll.std(ddof=1) / np.sqrt(len(f_ll))) if len(f_ll) > 1 else 0.0
+            r.update(cv_ll=float(f_ll.mean()), cv_se=se, cv_err=f_err)
         return r
 
     # The K are independent and the compiled EM releases the GIL: as many threads as ``--jobs`` allows.
@@ -104,14 +151,10 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
     col = {k: [r[k] for r in rows] for k in rows[0]}
     naive, ess, ll, err = col["naive"], col["ess"], col["ll"], col["err"]
     cv_ll, cv_se, cv_err = col.get("cv_ll", []), col.get("cv_se", []), col.get("cv_err", [])
-    curve = {"naive": np.asarray(naive), "ess": np.asarray(ess), "cv": -np.asarray(cv_ll)}[rule_used]
+    curve = {"naive": np.asarray(naive), "ess": np.asarray(ess), "cv": -np.asarray(cv_ll),
+             "cv_blocks": np.asarray(cv_err)}[rule_used]
     chosen = int(ks[int(np.argmin(curve))])
-    nan = np.full(len(ks), np.nan)
-    out = BicSelection(ks=np.asarray(ks), bic_naive=np.asarray(naive), bic_ess=np.asarray(ess),
-                       loglik=np.asarray(ll), gmr_rmse=np.asarray(err),
-                       cv_loglik=np.asarray(cv_ll) if cv else nan, cv_loglik_se=np.asarray(cv_se) if cv else nan,
-                       cv_rmse=np.asarray(cv_err) if cv else nan, chosen_k=chosen, rule=params.rule,
-                       rule_used=rule_used, n_samples=int(n), n_effective=float(n_eff), tau=float(tau))
+    held = cv or blocks
     i = ks.index(chosen)
     best = int(ks[int(np.argmin(err))])
     metrics = {
@@ -123,11 +166,34 @@ def run(alignment: Alignment, *, params: BicSelectParams, ctx=None):
         "best_gmr_rmse": {"k": best, "rmse": min(err)},
         "chosen_over_best_rmse": err[i] / max(min(err), 1e-300),
     }
-    if cv:
+    if held:
         best_cv = int(ks[int(np.argmin(cv_err))])
         metrics["held_out"] = {
+            "folds": "demos" if cv else f"{params.blocks} time blocks",
             "rmse_at_chosen_k": cv_err[i], "best": {"k": best_cv, "rmse": min(cv_err)},
             "chosen_over_best_rmse": cv_err[i] / max(min(cv_err), 1e-300),
             "ess_k_over_best_rmse": cv_err[ks.index(metrics["summary"]["ess_k"])] / max(min(cv_err), 1e-300),
         }
+    # With several demos the held-out error is the one that means something (in-sample keeps falling with
+    # K); with one demo the held-out blocks chose K, so the in-sample error says what that choice costs.
+    judged = "held_out" if cv else "in_sample"
+    ratio = metrics["held_out"]["chosen_over_best_rmse"] if cv else metrics["chosen_over_best_rmse"]
+    best_k = metrics["held_out"]["best"]["k"] if cv else best
+    metrics["chosen_over_best"] = {"error": judged, "ratio": ratio, "best_k": best_k}
+    warnings = []
+    if rule_used != params.rule:
+        warnings.append(f"one demonstration: K chosen by held-out time blocks ({rule_used}), not by "
+                        f"leave-one-demo-out")
+    if ratio > params.warn_ratio:
+        what = "the held-out demos" if cv else "the demo (in sample)"
+        warnings.append(f"chosen K = {chosen} ({rule_used}) reproduces {what} {ratio:.1f}x worse than K = {best_k} "
+                        f"does (warn_ratio {params.warn_ratio:g}); params.gmm_gmr.n_components overrides it")
+    metrics["warnings"] = warnings
+    nan = np.full(len(ks), np.nan)
+    out = BicSelection(ks=np.asarray(ks), bic_naive=np.asarray(naive), bic_ess=np.asarray(ess),
+                       loglik=np.asarray(ll), gmr_rmse=np.asarray(err),
+                       cv_loglik=np.asarray(cv_ll) if held else nan, cv_loglik_se=np.asarray(cv_se) if held else nan,
+                       cv_rmse=np.asarray(cv_err) if held else nan, chosen_k=chosen, rule=params.rule,
+                       rule_used=rule_used, n_samples=int(n), n_effective=float(n_eff), tau=float(tau),
+                       warnings=tuple(warnings))
     return {"bic": out}, metrics

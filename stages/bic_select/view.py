@@ -13,20 +13,22 @@ from stages.types import BicSelection
 CURVES = {  # entity: legend, color, view title
     "naive": ("BIC, every sample independent", (200, 120, 60), "BIC, naive"),
     "ess": ("BIC, n_eff = {n_eff:.0f}", (80, 160, 255), "BIC with n_eff"),
-    "cv": ("held-out log-likelihood per sample (leave one demo out)", (230, 200, 80), "held-out log-likelihood"),
+    "cv": ("held-out log-likelihood per sample ({folds})", (230, 200, 80), "held-out log-likelihood"),
 }
+FOLDS = {"cv": "leave one demo out", "cv_blocks": "held-out time blocks"}
 
 
 def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
     b: BicSelection = outputs["bic"]
     ks = rr.TimeColumn("K", sequence=b.ks)
-    has_cv = bool(np.isfinite(b.cv_loglik).all()) and len(b.cv_loglik) > 0
+    has_cv = bool(np.isfinite(b.cv_loglik).all()) and len(b.cv_loglik) > 0 and b.rule_used in FOLDS
     values = {"naive": b.bic_naive, "ess": b.bic_ess, "cv": b.cv_loglik}
     names = ["ess", "naive"] + (["cv"] if has_cv else [])
     for name in names:
         label, color, _ = CURVES[name]
-        rec.log(f"/bic/{name}", rr.SeriesLines(names=label.format(n_eff=b.n_effective), colors=[color]),
-                static=True)
+        rec.log(f"/bic/{name}", rr.SeriesLines(names=label.format(n_eff=b.n_effective,
+                                                                  folds=FOLDS.get(b.rule_used, "")),
+                                               colors=[color]), static=True)
         rec.send_columns(f"/bic/{name}", indexes=[ks], columns=rr.Scalars.columns(scalars=values[name]))
     if has_cv:  # one standard error band of the folds' mean
         for side, sign in (("upper", 1.0), ("lower", -1.0)):
@@ -36,14 +38,20 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
                              columns=rr.Scalars.columns(scalars=b.cv_loglik + sign * b.cv_loglik_se))
     i = list(b.ks).index(b.chosen_k)
     rec.set_time("K", sequence=int(b.chosen_k))
-    rec.log("/bic/chosen", rr.SeriesPoints(names=f"chosen K = {b.chosen_k} ({b.rule_used})",
-                                           colors=[(255, 255, 255)], marker_sizes=8.0))
-    rec.log("/bic/chosen", rr.Scalars(float(values[b.rule_used][i])))
+    # cv_blocks chooses on the held-out GMR error: the mark goes on that curve.
+    chosen_path = "/gmr_rmse/chosen" if b.rule_used == "cv_blocks" else "/bic/chosen"
+    chosen_value = b.cv_rmse[i] * 1e3 if b.rule_used == "cv_blocks" else values[b.rule_used][i]
+    rec.log(chosen_path, rr.SeriesPoints(names=f"chosen K = {b.chosen_k} ({b.rule_used})",
+                                         colors=[(255, 255, 255)], marker_sizes=8.0))
+    rec.log(chosen_path, rr.Scalars(float(chosen_value)))
+    if b.warnings:
+        rec.log("/warnings", rr.TextDocument("\n\n".join(f"**warning:** {w}" for w in b.warnings),
+                                             media_type=rr.MediaType.MARKDOWN), static=True)
     rec.log("/gmr_rmse/in_sample", rr.SeriesLines(names="GMR RMSE to the demos' mean (in sample) [mm or mrad]",
                                                   colors=[(120, 220, 120)]), static=True)
     rec.send_columns("/gmr_rmse/in_sample", indexes=[ks], columns=rr.Scalars.columns(scalars=b.gmr_rmse * 1e3))
     if has_cv:
-        rec.log("/gmr_rmse/held_out", rr.SeriesLines(names="GMR RMSE to the held-out demo [mm or mrad]",
+        rec.log("/gmr_rmse/held_out", rr.SeriesLines(names=f"GMR RMSE, held out ({FOLDS[b.rule_used]}) [mm or mrad]",
                                                      colors=[(230, 200, 80)]), static=True)
         rec.send_columns("/gmr_rmse/held_out", indexes=[ks], columns=rr.Scalars.columns(scalars=b.cv_rmse * 1e3))
     # The curves differ by orders of magnitude: one view each, the choice marked on its own curve.
@@ -52,6 +60,7 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
         contents = [f"/bic/{name}"] + (["/bic/cv_se/**"] if name == "cv" else []) + \
             (["/bic/chosen"] if name == b.rule_used else [])
         views.append(rrb.TimeSeriesView(origin="/bic", contents=contents, name=CURVES[name][2]))
-    return rrb.Blueprint(rrb.Vertical(rrb.Horizontal(*views),
-                                      rrb.TimeSeriesView(origin="/gmr_rmse", name="GMR reproduction error")),
-                         collapse_panels=False)
+    bottom = [rrb.TimeSeriesView(origin="/gmr_rmse", name="GMR reproduction error")]
+    if b.warnings:
+        bottom.append(rrb.TextDocumentView(origin="/warnings", name="warnings"))
+    return rrb.Blueprint(rrb.Vertical(rrb.Horizontal(*views), rrb.Horizontal(*bottom)), collapse_panels=False)
