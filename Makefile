@@ -27,6 +27,7 @@ view: $(STAMP)
 	$(BIN)/lfd view $(DATASET) --out $(OUT)
 
 test: $(STAMP)
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

@@ -10,7 +10,6 @@ from pathlib import Path
 from bench import dtw_cases, joint_angles_cases, synthesis_cases  # noqa: F401  (register their cases)
 from bench.harness import Options, run_all, table
 
-
 # glibc's adaptive mmap threshold would let a freed large block be reused from the heap, so a second
 # call shows no resident growth; a fixed threshold maps and unmaps every block >= 64 KiB, so the
 # resident high-water mark measures what each call allocates (for our code and the peers alike).

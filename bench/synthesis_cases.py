@@ -13,8 +13,8 @@ import numpy as np
 
 from bench.dtw_cases import _lasa
 from bench.harness import Run, case
-from stages.dtw_align.align import project
 from kernels.dtw import dtw_path
+from stages.dtw_align.align import project
 
 ROOT = Path(__file__).resolve().parent.parent
 SHAKE = ROOT.parent / "shared" / "data" / "kuka_iiwa14" / "handguiding" / "shake_demo1.txt"
@@ -91,10 +91,9 @@ def bic_all_shapes_cases(opts):
 
 @case("synthesis")
 def bic_cases(opts):
-    from stages import bic_select
     from kernels.mixture import data_matrix
+    from stages import bic_select
     from stages.schema import BicSelectParams
-    from stages.types import Alignment
 
     t, al = _aligned()
     X = data_matrix(t, al)
@@ -183,10 +182,10 @@ def dmp_cases(opts):
 
 def _ours_all(shapes, out_root):
     """The pipeline, cold cache, on every shape's dataset folder (datasets/lasa/<shape>)."""
+    import json
+
     from pipeline.runner import Runner
     from stages.graph import PIPELINE
-
-    import json
 
     errs = {}
     for s in shapes:
@@ -306,5 +305,6 @@ def bic_single_demo_cases(opts):
             per[rule] = {"k": m["summary"]["chosen_k"], "rule_used": m["summary"]["rule_used"],
                          "in_sample_over_best": round(m["chosen_over_best_rmse"], 3),
                          "best_k": m["best_gmr_rmse"]["k"], "warnings": m["warnings"]}
-        yield Run(f"bic_rule_one_demo_{name}", "ours (cv_blocks)", lambda A=A: bic_select.run(A, params=BicSelectParams()),
-                  n=A.aligned.shape[1], d=A.aligned.shape[2], repeat=3, memory=False, extra=per)
+        yield Run(f"bic_rule_one_demo_{name}", "ours (cv_blocks)",
+                  lambda A=A: bic_select.run(A, params=BicSelectParams()), n=A.aligned.shape[1],
+                  d=A.aligned.shape[2], repeat=3, memory=False, extra=per)

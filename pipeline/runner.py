@@ -22,10 +22,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from contract.errors import ConfigError, InputError
 from contract.sources import SourceFile, SourceFiles
 from pipeline.artifacts import content_hash, load_artifact, save_artifact
 from pipeline.config import load_toml, locate_key, resolve_files, validate
-from contract.errors import ConfigError, InputError
 from pipeline.graph import PipelineSpec, StageSpec, code_closure, import_object, library_versions
 from pipeline.hashing import hash_file, hash_json
 

@@ -93,10 +93,6 @@ class Chain:
     translations: tuple
     axes: tuple
 
-    @property
-    def movable(self) -> tuple[str, ...]:
-        return tuple(n for n, t in zip(self.names, self.types) if t != "fixed")
-
     def fk(self, q):
         """Frames of every child link for joint values ``q`` (..., n_movable), in the base frame:
         ``{link: (R (..., 3, 3), p (..., 3))}``. Vectorised over leading axes (frames)."""

@@ -29,7 +29,6 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from stages.units import UNIT_TO_SI
 
 
-
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -310,7 +309,6 @@ class DmpParams(_Model):
     barrier_gain: float = Field(1e-4, ge=0, description="eta of the barrier term")
     barrier_range: float = Field(0.05, gt=0, description="d0: the barrier acts within this (m) of the "
                                  "inflated obstacle")
-    seed: int = Field(0, ge=0)
 
 
 class Params(_Model):

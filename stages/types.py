@@ -151,7 +151,8 @@ class Alignment:
         return cls(kind=meta["kind"], channels=tuple(meta["channels"]), units=tuple(meta["units"]),
                    names=tuple(meta["names"]), reference=meta["reference"], reference_demo=meta["reference_demo"],
                    time=arrays["time"], ref_values=arrays["ref_values"], aligned=arrays["aligned"],
-                   warped_time=arrays["warped_time"], paths=tuple(arrays[f"path{k}"] for k in range(len(meta["names"]))),
+                   warped_time=arrays["warped_time"],
+                   paths=tuple(arrays[f"path{k}"] for k in range(len(meta["names"]))),
                    costs=arrays["costs"], distances=arrays["distances"], dba_history=tuple(meta["dba_history"]))
 
 

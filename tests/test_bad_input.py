@@ -8,9 +8,9 @@ import re
 
 import numpy as np
 import pytest
+from conftest import shared, write_dataset
 from typer.testing import CliRunner
 
-from conftest import shared, write_dataset
 from pipeline.cli import app
 from stages.ingest import mcap_io
 

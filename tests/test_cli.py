@@ -34,12 +34,12 @@ def test_main_job_twice_recomputes_nothing_and_status_says_why(tmp_path, run_lfd
     assert code == 0, err
     m1 = (out / "lasa_sine" / "ingest" / "manifest.json").read_bytes()
     code, _, err = run_lfd("run", "datasets/lasa_sine", "--out", out)
-    assert code == 0 and all(f"cached {s}" in err for s in ("ingest", "joint_angles", "dtw_align", "bic_select", "gmm_gmr", "dmp"))
+    stages = ("ingest", "joint_angles", "dtw_align", "bic_select", "gmm_gmr", "dmp")
+    assert code == 0 and all(f"cached {s}" in err for s in stages)
     assert "run " not in err
     assert (out / "lasa_sine" / "ingest" / "manifest.json").read_bytes() == m1
     code, stdout, _ = run_lfd("status", "datasets/lasa_sine", "--out", out)
-    assert code == 0 and stdout.split() == ["ingest", "cached", "joint_angles", "cached", "dtw_align", "cached", "bic_select", "cached",
-                                            "gmm_gmr", "cached", "dmp", "cached"]
+    assert code == 0 and stdout.split() == [w for s in stages for w in (s, "cached")]
     report = json.loads((out / "lasa_sine" / "report.json").read_text())
     assert [s["name"] for s in report["scenarios"]] == ["reproduce", "faster_5x", "new_goal", "obstacle"]
     assert report["stages"][0]["status"] == "cached"

@@ -7,14 +7,14 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import ROOT, write_dataset
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT, write_dataset
+from kernels.dtw import dtw_distance, dtw_path
 from pipeline.runner import Runner
 from stages import dtw_align
 from stages.dtw_align.align import dba, distance_matrix, medoid, project
-from kernels.dtw import dtw_distance, dtw_path
 from stages.graph import PIPELINE
 from stages.schema import DtwAlignParams
 
@@ -111,8 +111,10 @@ def test_only_the_changed_stage_reruns(tmp_path):
     (folder / "dataset.toml").write_text((folder / "dataset.toml").read_text()
                                          + '\n[params.dtw_align]\nreference = "medoid"\n')
     states = Runner(PIPELINE, folder, tmp_path / "o").status()[:3]
-    assert [(s.status, s.reason) for s in states] == [("cached", ""), ("cached", ""), ("stale", "parameter changed: params.dtw_align.reference")]
-    assert [s.status for s in Runner(PIPELINE, folder, tmp_path / "o").run(only="dtw_align")] == ["cached", "cached", "ran"]
+    assert [(s.status, s.reason) for s in states] == [("cached", ""), ("cached", ""),
+                                                      ("stale", "parameter changed: params.dtw_align.reference")]
+    states = Runner(PIPELINE, folder, tmp_path / "o").run(only="dtw_align")
+    assert [s.status for s in states] == ["cached", "cached", "ran"]
 
 
 def test_band_fraction_and_cells_are_exclusive():

@@ -7,8 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kernels.dtw import (accumulated_cost_matrix, band_cells, dtw_distance, dtw_path, path_cost,
-                                     znormalize)
+from kernels.dtw import accumulated_cost_matrix, band_cells, dtw_distance, dtw_path, path_cost, znormalize
 
 dtaidistance = pytest.importorskip("dtaidistance")
 tslearn_metrics = pytest.importorskip("tslearn.metrics")
@@ -150,8 +149,10 @@ def test_band_fraction_and_width():
 @pytest.mark.parametrize("x,y,msg", [
     (np.zeros((0, 2)), np.zeros((3, 2)), r"Expected x with at least 1 sample, got 0"),
     (np.zeros((3, 2)), np.zeros((3, 3)), r"Expected x and y with the same number of channels, got 2 and 3"),
-    (np.array([[0.0, 1], [np.nan, 2]]), np.zeros((3, 2)), r"Expected finite values in x, found \[nan, 2.0\] at sample 1"),
-    (np.zeros((3, 2, 1)), np.zeros((3, 2)), r"Expected x of shape \(n_samples, n_channels\), got an array of shape \(3, 2, 1\)"),
+    (np.array([[0.0, 1], [np.nan, 2]]), np.zeros((3, 2)),
+     r"Expected finite values in x, found \[nan, 2.0\] at sample 1"),
+    (np.zeros((3, 2, 1)), np.zeros((3, 2)),
+     r"Expected x of shape \(n_samples, n_channels\), got an array of shape \(3, 2, 1\)"),
 ])
 def test_errors(x, y, msg):
     with pytest.raises(ValueError, match=msg):

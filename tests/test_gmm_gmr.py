@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT
-from pipeline.runner import Runner
 from kernels.em import em, em_numpy
 from kernels.gmr import gmr
 from kernels.mixture import bic, n_parameters, time_based_init
+from pipeline.runner import Runner
 from stages.graph import PIPELINE
 
 
@@ -71,8 +71,8 @@ def two_route_demos(seed=0):
 @pytest.mark.parametrize("K", [10, 20])
 def test_time_floor_stops_collapsed_components_and_the_ripple_they_cause(K):
     from kernels.mixture import data_matrix
-    from stages.gmm_gmr.fit import fit_kmeans_em
     from kernels.time_floor import regularisation, time_floor
+    from stages.gmm_gmr.fit import fit_kmeans_em
 
     t, demos = two_route_demos()
     X, mean = data_matrix(t, demos), demos.mean(axis=0)
@@ -183,8 +183,8 @@ def _alignment(aligned, time):
 
 
 def test_held_out_scores_see_an_outlier_demo():
-    from stages.bic_select import held_out
     from kernels.mixture import data_matrix, fit_time_em
+    from stages.bic_select import held_out
 
     rng = np.random.default_rng(3)
     t = np.linspace(0, 2, 200)

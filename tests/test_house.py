@@ -239,7 +239,8 @@ def test_report_takes_verdicts_from_the_declared_stage(proj):
 @pytest.mark.parametrize("kw,match", [
     (dict(config_a=("lable",)), r"stage 'a' reads dataset key\(s\) \['lable'\], which tproj.schema:Config does not"),
     (dict(config_a=()), r"stage 'a': tproj.steps:stage_a needs \['label'\], which the graph does not give"),
-    (dict(config_a=("label", "name")), r"stage 'a': tproj.steps:stage_a is called with \['name'\], which it does not take"),
+    (dict(config_a=("label", "name")),
+     r"stage 'a': tproj.steps:stage_a is called with \['name'\], which it does not take"),
     (dict(b_func="tproj.steps:stage_bb"), r"module 'tproj.steps' \(.*steps.py\) defines no function 'stage_bb'"),
 ])
 def test_wiring_is_checked_before_any_work(proj, kw, match):

@@ -7,8 +7,8 @@ import io
 
 import numpy as np
 import pytest
-
 from conftest import ROOT, TEST_DATASETS, shared, write_dataset
+
 from pipeline.runner import Runner
 from stages.graph import PIPELINE
 from stages.ingest import mcap_io

@@ -5,22 +5,21 @@ by PyBullet, and real Kinect captures come through with bounded frame-to-frame s
 from __future__ import annotations
 
 import filecmp
-import json
 import importlib.util
+import json
 
 import numpy as np
 import pytest
+from conftest import ROOT, TEST_DATASETS, shared, write_dataset
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from conftest import ROOT, TEST_DATASETS, shared, write_dataset
 from pipeline.runner import Runner
 from stages.graph import PIPELINE
 from stages.ingest.readers import write_kinect_csv
 from stages.joint_angles import baxter as bx
-from stages.joint_angles.geometry import (arm_angles, body_frame, dh_arm, forward_arm, to_body,
-                                          wrist_continuity)
+from stages.joint_angles.geometry import arm_angles, body_frame, dh_arm, forward_arm, to_body, wrist_continuity
 from stages.joint_angles.tracking import bridge, fill_gaps
 from stages.types import KINECT_JOINTS
 
@@ -275,7 +274,7 @@ def _capture(n=20, never=None):
 def test_bad_skeletons_exit_2_naming_the_file(tmp_path, data, pattern):
     import re
 
-    from test_bad_input import assert_nothing_cached, invoke
+    from test_bad_input import invoke
 
     folder = write_dataset(tmp_path / "d", KINECT, {"a.csv": data})
     out = tmp_path / "out"

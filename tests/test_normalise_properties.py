@@ -90,7 +90,8 @@ def test_backwards_time_names_the_line():
 
 
 def test_equal_times_with_different_values_is_an_error_even_with_dedup_off():
-    with pytest.raises(InputError, match=r"line 4: time does not increase .*a different sample at the same time as line 3"):
+    same_time = r"line 4: time does not increase .*a different sample at the same time as line 3"
+    with pytest.raises(InputError, match=same_time):
         normalise(raw([0, 0.01, 0.01], [[0], [1], [2]]), P)
     with pytest.raises(InputError, match=r"line 4: time does not increase .*a repeat of line 3"):
         normalise(raw([0, 0.01, 0.01], [[0], [1], [1]]), IngestParams(dedup=False))

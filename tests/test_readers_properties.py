@@ -7,10 +7,10 @@ import io
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_ingest_real import ntu_text
 
 from stages.ingest import mcap_io
 from stages.ingest.readers import read_kinect_csv, read_ntu_skeleton, write_kinect_csv
-from test_ingest_real import ntu_text
 
 cases = st.tuples(st.integers(2, 60), st.integers(1, 9), st.integers(0, 2**32 - 1))
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import ROOT, TEST_DATASETS, shared
+
 from pipeline.recording import chunks, content_hash
 from pipeline.runner import Runner
 from stages.graph import PIPELINE
@@ -82,7 +82,9 @@ def test_skeleton_recording_has_bones_per_frame(tmp_path):
 
 
 def test_viewer_renders_the_recording(lasa, tmp_path):
-    """A headless screenshot of the viewer showing the ingest recording is not blank."""
+    """A headless screenshot of the viewer showing the ingest recording is not blank. ``--new``: without it a
+    viewer already listening on port 9876 (a user's, or another test's) takes the file and no screenshot is
+    taken."""
     if shutil.which("xvfb-run") is None:
         if os.environ.get("CI", "").lower() == "true":
             pytest.fail("xvfb-run missing under CI (.ci/run installs it)")
@@ -90,7 +92,7 @@ def test_viewer_renders_the_recording(lasa, tmp_path):
     _, rrd = lasa
     png = tmp_path / "shot.png"
     env = dict(os.environ, VK_ICD_FILENAMES="/usr/share/vulkan/icd.d/lvp_icd.x86_64.json")
-    subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", RERUN, str(rrd), "--bind", "127.0.0.1",
+    subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", RERUN, str(rrd), "--new", "--bind", "127.0.0.1",
                     "--window-size", "1400x900", "--screenshot-to", str(png)], env=env, capture_output=True,
                    timeout=180)
     assert png.is_file() and png.stat().st_size > 50_000

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import TEST_DATASETS, shared
+
 from pipeline.runner import Runner
 from stages.graph import PIPELINE
 from stages.robots import joint_limits, urdf_path

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 
+import chain_graph
 import numpy as np
 import pytest
-
-import chain_graph
 from chain_graph import CALLS, PIPELINE
 from conftest import write_dataset
+
 from contract.errors import ConfigError, InputError
 from pipeline.graph import PipelineSpec, StageSpec
 from pipeline.hashing import hash_arrays

@@ -19,6 +19,7 @@ class Primitive:
 
     def __init__(self, params: DmpParams, tau: float, x0: np.ndarray, g: np.ndarray):
         self.p, self.tau, self.x0, self.g = params, tau, x0, g
+        self.gmm = None  # (priors, means, covariances) of the GMR encoding; None for RBF weights
         self.K = params.stiffness
         self.D = 2.0 * np.sqrt(self.K)
 
@@ -28,7 +29,6 @@ class Primitive:
         self = cls(params, float(t[-1] - t[0]), x[0].copy(), x[-1].copy())
         self.weights = kn.fit_rbf(t, x, params.n_weights, params.alpha, self.K, self.D, params.ridge)
         self.centres, self.widths = kn.rbf_basis(params.n_weights, params.alpha)
-        self.gmm = None
         return self
 
     @classmethod
@@ -127,7 +127,8 @@ def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params
     if sc.obstacle is not None:
         if space != "cartesian" or channels[:2] != ("x", "y"):
             raise ConfigError(f"dataset key 'scenarios.{sc.name}.obstacle': obstacles need a Cartesian "
-                              f"dataset whose channels start with x, y; found {list(channels)}", key=where + ("obstacle",))
+                              f"dataset whose channels start with x, y; found {list(channels)}",
+                              key=where + ("obstacle",))
         o = sc.obstacle  # the schema checked its shape: a box has a size, a sphere a radius
         size = (o.radius or 0.0,) if o.kind in ("point", "sphere") else tuple(0.5 * np.asarray(o.size))
         obstacles.append((o.kind, tuple(o.center), size))

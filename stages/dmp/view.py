@@ -7,9 +7,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from stages.types import Alignment, DmpResult
 from stages.viewkit import palette, xyz_columns
 from stages.viewkit import xyz as xyz_of
-from stages.types import Alignment, DmpResult
 
 
 def record(rec: rr.RecordingStream, *, outputs, inputs, scenarios=(), **_) -> rrb.Blueprint:
@@ -50,7 +50,8 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, scenarios=(), **_) -> rr
         c3 = np.zeros(3)
         c3[:len(o.center)] = o.center
         if o.kind in ("point", "sphere"):
-            rec.log(f"/world/obstacles/{sc.name}", rr.Ellipsoids3D(centers=[c3], half_sizes=[[max(o.radius, 0.004)] * 3],
+            half = [[max(o.radius or 0.0, 0.004)] * 3]
+            rec.log(f"/world/obstacles/{sc.name}", rr.Ellipsoids3D(centers=[c3], half_sizes=half,
                                                                   colors=[(255, 80, 80, 120)], fill_mode="solid"),
                     static=True)
         else:

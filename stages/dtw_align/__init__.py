@@ -14,8 +14,8 @@ import numpy as np
 
 from contract.context import jobs as n_jobs
 from contract.errors import InputError
-from stages.dtw_align.align import dba, distance_matrix, medoid, project
 from kernels.dtw import dtw_path, warmup
+from stages.dtw_align.align import dba, distance_matrix, medoid, project
 from stages.schema import DtwAlignParams
 from stages.types import Alignment, Demonstrations
 

@@ -8,8 +8,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from kernels.dtw import accumulated_cost_matrix
-from stages.viewkit import palette
 from stages.types import Alignment, Demonstrations
+from stages.viewkit import palette
 
 TIMELINE = "time"
 MAX_IMAGE = 600  # the cost matrix is drawn from series decimated to at most this many samples

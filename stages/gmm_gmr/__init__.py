@@ -18,11 +18,10 @@ from __future__ import annotations
 import numpy as np
 
 from contract.errors import InputError
-
 from kernels.gmr import gmr
 from kernels.mixture import data_matrix
-from stages.gmm_gmr.fit import fit_gmm, fit_kmeans_em
 from kernels.time_floor import regularisation, time_floor
+from stages.gmm_gmr.fit import fit_gmm, fit_kmeans_em
 from stages.schema import GmmGmrParams
 from stages.types import Alignment, BicSelection, GaussianMixtureModel, Trajectory
 

@@ -7,8 +7,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from stages.viewkit import palette, xyz_columns
 from stages.types import Alignment, GaussianMixtureModel, Trajectory
+from stages.viewkit import palette, xyz_columns
 
 
 def _ellipse(mu2, cov2, k_sigma=1.0, n=48):
@@ -47,7 +47,8 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, **_) -> rrb.Blueprint:
                 static=True)
         idx = [0, 1 + c]
         T = np.diag([a_scale, -1.0])
-        ell = [_ellipse(T @ g.means[k, idx], T @ g.covariances[k][np.ix_(idx, idx)] @ T.T) for k in range(len(g.priors))]
+        ell = [_ellipse(T @ g.means[k, idx], T @ g.covariances[k][np.ix_(idx, idx)] @ T.T)
+               for k in range(len(g.priors))]
         rec.log(f"{base}/gaussians", rr.LineStrips2D(ell, colors=[(255, 90, 90)]), static=True)
     cols = xyz_columns(tr.channels)
     if cols is not None:
@@ -82,7 +83,8 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, **_) -> rrb.Blueprint:
         views = [rrb.Spatial3DView(origin="/world", name="demos, Gaussians, GMR mean")]
     else:
         views = []
-    per_channel = rrb.Tabs(*[rrb.Vertical(rrb.TimeSeriesView(origin=f"/series/{ch}", name=f"{ch}: demos, GMR, tube"),
-                                          rrb.Spatial2DView(origin=f"/planes/{ch}", name=f"{ch}: Gaussians (time scaled)"),
-                                          name=ch) for ch in tr.channels])
+    per_channel = rrb.Tabs(*[rrb.Vertical(
+        rrb.TimeSeriesView(origin=f"/series/{ch}", name=f"{ch}: demos, GMR, tube"),
+        rrb.Spatial2DView(origin=f"/planes/{ch}", name=f"{ch}: Gaussians (time scaled)"), name=ch)
+        for ch in tr.channels])
     return rrb.Blueprint(rrb.Horizontal(*views, per_channel), collapse_panels=False)

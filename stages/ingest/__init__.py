@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from contract.context import track
-from contract.sources import SourceFiles
 from contract.errors import InputError
+from contract.sources import SourceFiles
 from stages.ingest import readers
 from stages.ingest.normalise import normalise
 from stages.schema import SKELETON_FORMATS, IngestParams, Source

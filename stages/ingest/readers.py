@@ -7,18 +7,18 @@ Formats and their quirks are described in ``../shared/data/README.md``; every re
 from __future__ import annotations
 
 import contextlib
-from pathlib import PurePosixPath
 import io
 import re
+from pathlib import PurePosixPath
 from typing import Sequence
 
 import numpy as np
 
 from contract.errors import ConfigError, InputError
 from stages.ingest.tables import RawDemo, decode_text, numeric_table, split_csv
-from stages.units import TIME_UNITS, UNIT_TO_SI
 from stages.schema import Source
 from stages.types import KINECT_JOINTS
+from stages.units import TIME_UNITS, UNIT_TO_SI
 
 KINECT_TICK = 1e-7  # Kinect v2 timestamps count 100 ns ticks
 SKELETON_CHANNELS = tuple(f"{j}.{a}" for j in KINECT_JOINTS for a in "xyz")

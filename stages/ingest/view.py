@@ -7,8 +7,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from stages.viewkit import palette, xyz
 from stages.types import INFERRED, KINECT_BONES, KINECT_JOINTS, NOT_TRACKED, Demonstrations
+from stages.viewkit import palette, xyz
 
 TIMELINE = "time"
 #: Joints whose coordinates are plotted for skeletons (all 75 channels in one plot are unreadable).

@@ -198,7 +198,8 @@ def run(demos: Demonstrations, *, params: JointAnglesParams, space: str, robot: 
         "frames_interpolated": sum(pm["frames_interpolated"] for pm in per_metrics),
         "frames_cut": sum(pm["frames_cut"] for pm in per_metrics),
         "retargeting_error": {
-            params.method: {"upper_arm": _percentiles(allp["error_upper"]), "forearm": _percentiles(allp["error_fore"])},
+            params.method: {"upper_arm": _percentiles(allp["error_upper"]),
+                            "forearm": _percentiles(allp["error_fore"])},
             **({other: {"upper_arm": _percentiles(allp["other_error_upper"]),
                         "forearm": _percentiles(allp["other_error_fore"])}} if q_opt is not None else {}),
         },

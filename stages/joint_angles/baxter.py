@@ -170,7 +170,7 @@ def optimise(side: str, target: dict[str, np.ndarray], q0: np.ndarray, fixed: di
     for n in range(len(out)):
         tgt = {k: v[n] for k, v in target.items()}
 
-        def residuals(X):  # X (m, n_free) -> (m, 12 + n_free): one vectorised FK for all m
+        def residuals(X, prev=prev, tgt=tgt):  # X (m, n_free) -> (m, 12 + n_free): one vectorised FK for all m
             Q = np.repeat(prev[None], len(X), axis=0)
             Q[:, free] = X
             d = _dirs(robot_points(side, Q))
@@ -231,7 +231,8 @@ class PyBulletArm:
         share = path.parents[3]  # .../share/example-robot-data/robots
         pb.setAdditionalSearchPath(str(share), physicsClientId=self.client)
         pb.setAdditionalSearchPath(str(path.parents[1]), physicsClientId=self.client)
-        self.body = pb.loadURDF(str(path), useFixedBase=True, flags=pb.URDF_IGNORE_VISUAL_SHAPES | pb.URDF_IGNORE_COLLISION_SHAPES,
+        flags = pb.URDF_IGNORE_VISUAL_SHAPES | pb.URDF_IGNORE_COLLISION_SHAPES
+        self.body = pb.loadURDF(str(path), useFixedBase=True, flags=flags,
                                 physicsClientId=self.client)
         self.joint = {}
         self.link = {}

@@ -128,7 +128,7 @@ def _rotate_perp(n: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarr
 
 
 def forward_arm(angles: np.ndarray, lengths=(0.28, 0.25, 0.08), thumb=(0.03, 0.04),
-                shoulder=np.zeros(3), mirror: bool = False) -> dict[str, np.ndarray]:
+                shoulder=(0.0, 0.0, 0.0), mirror: bool = False) -> dict[str, np.ndarray]:
     """Body-frame points C, D, E, H, G, F of an arm with the given angles (n, 7): the model that
     ``arm_angles`` inverts exactly (away from its degeneracies). ``lengths`` = upper arm, forearm,
     wrist-to-hand (m); the thumb sits ``thumb[0]`` along the hand axis and ``thumb[1]`` off it; the

@@ -10,11 +10,11 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from stages.viewkit import palette
 from stages.joint_angles import baxter as bx
 from stages.joint_angles.geometry import ANGLES
 from stages.robots import chain
 from stages.types import KINECT_BONES, ArmAngles, Demonstrations
+from stages.viewkit import palette
 
 TIMELINE = "time"
 PERSON_OFFSET = np.array([0.0, -1.2, 0.0])  # the person stands 1.2 m to Baxter's right in the view
