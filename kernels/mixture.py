@@ -1,5 +1,5 @@
-"""GMM fitting helpers over (time, channels) data: the data matrix from aligned demos, a time-based
-initialisation, effective sample size, and BIC (paper eq 31)."""
+"""GMM fitting helpers over (time, channels) data: the data matrix from aligned demos, a time-based or
+k-means initialisation, effective sample size, and BIC (paper eq 31)."""
 
 from __future__ import annotations
 
@@ -95,3 +95,30 @@ class FittedGMM:
         from kernels.em import mean_log_likelihood
 
         return mean_log_likelihood(X, self.weights_, self.means_, self.covariances_)
+
+
+def kmeans_init(X: np.ndarray, K: int, reg: float, seed: int):
+    """A hard k-means partition (``kernels.kmeans``: greedy k-means++ and Lloyd, as scikit-learn's
+    ``KMeans`` and ``GaussianMixture(init_params="kmeans")`` do) turned into priors, means and covariances."""
+    from kernels.kmeans import kmeans
+
+    labels = kmeans(X, K, seed=seed)[0]
+    D = X.shape[1]
+    w, mu, S = np.zeros(K), np.zeros((K, D)), np.zeros((K, D, D))
+    for k in range(K):
+        sel = X[labels == k]
+        w[k] = len(sel) / len(X)
+        mu[k] = sel.mean(axis=0)
+        d = sel - mu[k]
+        S[k] = d.T @ d / max(len(sel), 1) + np.diag(reg_vector(reg, D))
+    return w, mu, S
+
+
+def fit_kmeans_em(X: np.ndarray, K: int, *, reg: float, seed: int, max_iter: int = 300, tol: float = 1e-6):
+    """The paper's GMM: k-means initialisation, then EM (the compiled loop, equal to scikit-learn's
+    updates; ``tol`` on the mean log-likelihood per sample)."""
+    from kernels.em import em
+
+    w, mu, S = kmeans_init(X, K, reg, seed)
+    w, mu, S, hist = em(X, w, mu, S, reg=reg, max_iter=max_iter, tol=tol)
+    return FittedGMM(w, mu, S, hist, max_iter)

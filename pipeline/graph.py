@@ -256,14 +256,20 @@ def _imports(tree: ast.Module, module: str, is_pkg: bool) -> tuple[set[str], set
     return names, dists
 
 
+@lru_cache(maxsize=1)
+def _distributions_of_modules() -> Mapping[str, list[str]]:
+    """Top-level module -> installed distributions providing it (0.3 s to build: once per process)."""
+    from importlib.metadata import packages_distributions
+
+    return packages_distributions()
+
+
 @lru_cache(maxsize=None)
 def code_closure(roots: tuple[str, ...], packages: tuple[str, ...], exclude: tuple[str, ...] = ()) -> CodeClosure:
     """The project modules reachable by imports from ``roots`` (top-level packages ``packages``), minus
     ``exclude`` (modules whose effect enters the key another way, such as the dataset schema, whose
     validated values are hashed), and the distributions they import."""
-    from importlib.metadata import packages_distributions
-
-    dist_of = packages_distributions()
+    dist_of = _distributions_of_modules()
     stdlib = sys.stdlib_module_names
     modules: dict[str, str] = {}
     dists: set[str] = set()

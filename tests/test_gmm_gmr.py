@@ -70,21 +70,24 @@ def two_route_demos(seed=0):
 
 @pytest.mark.parametrize("K", [10, 20])
 def test_time_floor_stops_collapsed_components_and_the_ripple_they_cause(K):
-    from kernels.mixture import data_matrix
+    from kernels.mixture import data_matrix, fit_kmeans_em
     from kernels.time_floor import regularisation, time_floor
-    from stages.gmm_gmr.fit import fit_kmeans_em
 
     t, demos = two_route_demos()
     X, mean = data_matrix(t, demos), demos.mean(axis=0)
     errs, sds = [], []
     for frac in (0.0, 1.0):
         reg = regularisation(t, K, 3, 1e-6, frac)
-        g = fit_kmeans_em(X, K, reg=reg, seed=0, tol=1e-3, max_iter=300)
-        m = gmr(g.weights_, g.means_, g.covariances_, t, [0], [1, 2])[0]
-        errs.append(np.sqrt(np.mean(np.sum((m - mean) ** 2, axis=1))))
-        sds.append(np.sqrt(g.covariances_[:, 0, 0]))
+        e = []
+        for seed in range(8):  # the k-means partition varies with the seed: compare medians
+            g = fit_kmeans_em(X, K, reg=reg, seed=seed, tol=1e-3, max_iter=300)
+            m = gmr(g.weights_, g.means_, g.covariances_, t, [0], [1, 2])[0]
+            e.append(np.sqrt(np.mean(np.sum((m - mean) ** 2, axis=1))))
+            if seed == 0:
+                sds.append(np.sqrt(g.covariances_[:, 0, 0]))
+        errs.append(np.median(e))
     assert np.all(sds[1] >= time_floor(t, K, 1.0))
-    assert errs[1] < 0.9 * errs[0]  # the GMR mean follows the demos' mean more closely
+    assert errs[1] < 0.9 * errs[0]  # the GMR mean follows the demos' mean more closely (0.75-0.8 measured)
     if K == 20:
         assert sds[0].min() < 0.05 * time_floor(t, K, 1.0)  # without the floor one collapses to ~1 ms
 
@@ -249,3 +252,42 @@ def test_gmm_gmr_stage_on_lasa(lasa_run):
     err = np.sqrt(np.mean(np.sum((tr.mean - al.aligned.mean(0)) ** 2, axis=1)))
     assert err < 5e-3  # metres
     assert np.all(np.linalg.eigvalsh(tr.cov) > -1e-12)
+
+
+def test_kmeans_matches_scikit_learn_in_quality_on_lasa():
+    """Our k-means (greedy k-means++ and Lloyd, no 0.7 s scikit-learn import) reaches the same inertia as
+    scikit-learn's KMeans(n_init=1) on real data: within 7 % on every one of 10 LASA shapes x 2 K, and
+    the median over them within 1 %."""
+    from sklearn.cluster import KMeans
+
+    from kernels.kmeans import kmeans
+    from stages.ingest.readers import lasa_shapes, read_lasa
+
+    ratios = []
+    for shape in lasa_shapes()[::3]:
+        raws = read_lasa(shape, ())
+        X = np.concatenate([np.c_[r.time, r.values] for r in raws])
+        for K in (10, 20):
+            labels, centres, inertia = kmeans(X, K, seed=0)
+            assert labels.shape == (len(X),) and len(np.unique(labels)) == K
+            # Lloyd stopped when the centres moved less than tol: they are the clusters' means, nearly
+            np.testing.assert_allclose(centres, [X[labels == k].mean(0) for k in range(K)], atol=0.01)
+            ratios.append(inertia / KMeans(K, n_init=1, random_state=0).fit(X).inertia_)
+    assert max(ratios) < 1.07 and abs(np.median(ratios) - 1.0) < 0.01, ratios
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 8), st.integers(0, 1000))
+def test_kmeans_invariants(K, seed):
+    """Every point goes to its nearest centre, no cluster is empty, duplicates are handled, and the
+    result is a function of the seed."""
+    from kernels.kmeans import kmeans
+
+    rng = np.random.default_rng(seed)
+    X = np.repeat(rng.normal(size=(12, 2)), 3, axis=0)  # repeated points: fewer distinct values than samples
+    labels, centres, inertia = kmeans(X, K, seed=seed)
+    d = ((X[:, None, :] - centres[None]) ** 2).sum(-1)
+    np.testing.assert_array_equal(labels, d.argmin(1))
+    assert len(np.unique(labels)) == K and np.isclose(inertia, d.min(1).sum())
+    again = kmeans(X, K, seed=seed)
+    np.testing.assert_array_equal(again[0], labels)

@@ -9,9 +9,10 @@ sqrt(reg_covar) = 1 ms), and the GMR mean ripples between them. Measured on the 
 reproduction against the aligned demos' mean: median 2.29 / worst 22.1 mm without the floor, 2.07 / 17.0
 mm with it (the value 1.0 was picked after a scan of 0-1 on these shapes: 0.5 gives 1.54 / 21.0).
 
-``em = "compiled"`` (default) runs scikit-learn's ``KMeans`` for the initial partition and the compiled
-EM of ``kernels.em_compiled`` (the same updates as scikit-learn's, checked in the tests, without
-its per-component Python loops); ``em = "sklearn"`` runs ``GaussianMixture`` itself."""
+``em = "compiled"`` (default) runs k-means (``kernels.kmeans``, scikit-learn's algorithm without its
+0.7 s import) for the initial partition and the compiled EM of ``kernels.em_compiled`` (the same updates
+as scikit-learn's, checked in the tests, without its per-component Python loops); ``em = "sklearn"`` runs
+``GaussianMixture`` itself."""
 
 from __future__ import annotations
 
@@ -19,9 +20,8 @@ import numpy as np
 
 from contract.errors import InputError
 from kernels.gmr import gmr
-from kernels.mixture import data_matrix
+from kernels.mixture import data_matrix, fit_kmeans_em
 from kernels.time_floor import regularisation, time_floor
-from stages.gmm_gmr.fit import fit_gmm, fit_kmeans_em
 from stages.schema import GmmGmrParams
 from stages.types import Alignment, BicSelection, GaussianMixtureModel, Trajectory
 
@@ -37,6 +37,8 @@ def run(alignment: Alignment, bic: BicSelection, *, params: GmmGmrParams, ctx=No
     if params.em == "compiled":
         g = fit_kmeans_em(X, K, reg=reg, seed=params.seed, max_iter=params.max_iter, tol=params.tol)
     else:  # the schema refuses time_reg > 0 here
+        from stages.gmm_gmr.fit import fit_gmm
+
         g = fit_gmm(X, K, reg=params.reg_covar, seed=params.seed, init=params.init, max_iter=params.max_iter,
                     tol=params.tol)
     D = X.shape[1]

@@ -1,5 +1,5 @@
-"""Fitting the GMM of ``gmm_gmr`` with scikit-learn: its ``KMeans`` partition as the initial guess
-for the compiled EM of ``kernels.em`` (the paper's k-means + EM), or ``GaussianMixture`` itself."""
+"""``em = "sklearn"``: the GMM of ``gmm_gmr`` fitted by scikit-learn's ``GaussianMixture`` itself (the
+default, k-means + the compiled EM, is ``kernels.mixture.fit_kmeans_em``)."""
 
 from __future__ import annotations
 
@@ -7,35 +7,7 @@ import warnings
 
 import numpy as np
 
-from kernels.em import reg_vector
-from kernels.mixture import FittedGMM, time_based_init
-
-
-def kmeans_init(X: np.ndarray, K: int, reg: float, seed: int):
-    """Hard k-means partition (scikit-learn ``KMeans``, as ``GaussianMixture(init_params="kmeans")``
-    does) turned into priors, means and covariances."""
-    from sklearn.cluster import KMeans
-
-    labels = KMeans(K, n_init=1, random_state=seed).fit(X).labels_
-    D = X.shape[1]
-    w, mu, S = np.zeros(K), np.zeros((K, D)), np.zeros((K, D, D))
-    for k in range(K):
-        sel = X[labels == k]
-        w[k] = len(sel) / len(X)
-        mu[k] = sel.mean(axis=0)
-        d = sel - mu[k]
-        S[k] = d.T @ d / max(len(sel), 1) + np.diag(reg_vector(reg, D))
-    return w, mu, S
-
-
-def fit_kmeans_em(X: np.ndarray, K: int, *, reg: float, seed: int, max_iter: int = 300, tol: float = 1e-6):
-    """The paper's GMM: k-means initialisation, then EM (the compiled loop, equal to scikit-learn's
-    updates; ``tol`` on the mean log-likelihood per sample)."""
-    from kernels.em import em
-
-    w, mu, S = kmeans_init(X, K, reg, seed)
-    w, mu, S, hist = em(X, w, mu, S, reg=reg, max_iter=max_iter, tol=tol)
-    return FittedGMM(w, mu, S, hist, max_iter)
+from kernels.mixture import time_based_init
 
 
 def fit_gmm(X: np.ndarray, K: int, *, reg: float, seed: int, init: str = "kmeans", max_iter: int = 200,

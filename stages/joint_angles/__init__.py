@@ -24,7 +24,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from contract.context import track
 from contract.errors import ConfigError, InputError
@@ -105,6 +104,8 @@ def arm_of_demo(demos: Demonstrations, d: Demo, params: JointAnglesParams):
     # median (a Hampel test): flagged and bridged like degenerate frames.
     if params.glitch_deg > 0 and len(t) >= 3:
         win = min(params.glitch_window, len(t) if len(t) % 2 else len(t) - 1)
+        from scipy.ndimage import median_filter  # here: a pass-through run never pays for the import
+
         med = median_filter(cont, size=(win, 1), mode="nearest")
         dev = np.abs((cont - med + np.pi) % (2 * np.pi) - np.pi)
         glitch = (dev > np.deg2rad(params.glitch_deg)) & ~undefined

@@ -9,7 +9,6 @@ degenerate frames, where a filter would spread a bridged value into its neighbou
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from stages.types import INFERRED, TRACKED
 
@@ -57,6 +56,8 @@ def smooth(time: np.ndarray, pos: np.ndarray, window_s: float, order: int) -> np
     win = min(win, len(time) if len(time) % 2 else len(time) - 1)
     if win <= order:
         return pos
+    from scipy.signal import savgol_filter  # 0.5 s to import: only where a skeleton is smoothed
+
     return savgol_filter(pos, win, order, axis=0, mode="interp")
 
 
