@@ -20,6 +20,21 @@ ROOT = Path(__file__).resolve().parent.parent
 SHAKE = ROOT.parent / "shared" / "data" / "kuka_iiwa14" / "handguiding" / "shake_demo1.txt"
 
 
+class _Context:
+    """What ``lfd run`` lends a stage by default: the machine's cores, no progress display."""
+
+    def __init__(self):
+        from pipeline.runner import default_jobs
+
+        self.jobs = default_jobs()
+
+    def track(self, iterable, description="", total=None):
+        return iterable
+
+
+CTX = _Context()
+
+
 def _aligned(shape="Sine"):
     X = _lasa(shape)
     with warnings.catch_warnings():
@@ -69,7 +84,7 @@ def bic_all_shapes_cases(opts):
 
     def sweep():
         for s, A in data.items():
-            per[s] = bic_select.run(A, params=BicSelectParams())[1]
+            per[s] = bic_select.run(A, params=BicSelectParams(), ctx=CTX)[1]
 
     t0 = time.perf_counter()
     sweep()
@@ -98,14 +113,14 @@ def bic_cases(opts):
     t, al = _aligned()
     X = data_matrix(t, al)
     A = _alignment(t, al)
-    out, metrics = bic_select.run(A, params=BicSelectParams())
+    out, metrics = bic_select.run(A, params=BicSelectParams(), ctx=CTX)
     b = out["bic"]
     extra = {"chosen_k": b.chosen_k, "rule": b.rule_used, "naive_k_same_fits": metrics["summary"]["naive_k"],
              "ess_k_same_fits": metrics["summary"]["ess_k"], "held_out": metrics["held_out"],
              "in_sample_rmse_chosen_m": metrics["gmr_rmse_at_chosen_k"], "in_sample_best": metrics["best_gmr_rmse"]}
     common = dict(n=len(X), m=0, d=X.shape[1])
-    yield Run("bic_sweep_K1-30_lasa_sine", "ours", lambda: bic_select.run(A, params=BicSelectParams()), repeat=3,
-              extra=extra, **common)
+    yield Run("bic_sweep_K1-30_lasa_sine", "ours", lambda: bic_select.run(A, params=BicSelectParams(), ctx=CTX),
+              repeat=3, extra=extra, **common)
     k = naive_sweep(X, 30)
     yield Run("bic_sweep_K1-30_lasa_sine", "sklearn.GaussianMixture sweep", lambda: naive_sweep(X, 30), repeat=3,
               memory=False, extra={"chosen_k": k}, **common)
@@ -301,10 +316,10 @@ def bic_single_demo_cases(opts):
     for name, A in aligned.items():
         per = {}
         for rule in ("cv", "ess"):
-            m = bic_select.run(A, params=BicSelectParams(rule=rule))[1]
+            m = bic_select.run(A, params=BicSelectParams(rule=rule), ctx=CTX)[1]
             per[rule] = {"k": m["summary"]["chosen_k"], "rule_used": m["summary"]["rule_used"],
                          "in_sample_over_best": round(m["chosen_over_best_rmse"], 3),
                          "best_k": m["best_gmr_rmse"]["k"], "warnings": m["warnings"]}
         yield Run(f"bic_rule_one_demo_{name}", "ours (cv_blocks)",
-                  lambda A=A: bic_select.run(A, params=BicSelectParams()), n=A.aligned.shape[1],
+                  lambda A=A: bic_select.run(A, params=BicSelectParams(), ctx=CTX), n=A.aligned.shape[1],
                   d=A.aligned.shape[2], repeat=3, memory=False, extra=per)

@@ -21,19 +21,13 @@ GRAPH = "stages.graph:PIPELINE"
 EXIT_ERROR, EXIT_BAD_INPUT, EXIT_EXPECT_MISSED = 1, 2, 3
 
 
-def _default_jobs() -> int:
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
 def _console():
     from rich.console import Console
 
     return Console(stderr=True, highlight=False)
 
 
-def _runner(dataset: Path, out: Path, jobs: int, console):
+def _runner(dataset: Path, out: Path, jobs: int | None, console):
     from pipeline.graph import import_object
     from pipeline.runner import Runner
 
@@ -79,7 +73,7 @@ def run(
     def go(console):
         missed_any = False
         for dataset in datasets:
-            r = _runner(dataset, out, jobs or _default_jobs(), console)
+            r = _runner(dataset, out, jobs, console)
             r.run(only=only, force=force)
             print(f"outputs in {r.out_dir}  (view: lfd view {dataset} --out {out})", file=sys.stderr)
             for w in r.report["warnings"]:
@@ -115,7 +109,7 @@ def status(
                 line += f" {st.reason}"
             print(line)
         if not r.out_dir.is_dir():
-            print(f"(looked in {r.out_dir}: nothing there; --out decides where results are, "
+            print(f"(looked in {r.out_dir.resolve()}: nothing there; --out decides where results are, "
                   f"as it did for `lfd run`)", file=sys.stderr)
 
     _guard(go)

@@ -197,15 +197,21 @@ def _why_stale(old: dict, parts: dict) -> str:
     return "; ".join(reasons) or "cache key changed"
 
 
-class Runner:
-    """Plans and runs the stages of ``pipeline`` on one dataset folder."""
+def default_jobs() -> int:
+    """The threads a stage may use when nobody says: the cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
-    def __init__(self, pipeline: PipelineSpec, dataset_dir: Path, out_root: Path, *, jobs: int = 1,
+
+class Runner:
+    """Plans and runs the stages of ``pipeline`` on one dataset folder. ``jobs``: the threads a stage may
+    use (``lfd run --jobs``; default the cores this process may run on)."""
+
+    def __init__(self, pipeline: PipelineSpec, dataset_dir: Path, out_root: Path, *, jobs: int | None = None,
                  console=None):
         self.pipeline = pipeline
         self.ds = load_dataset(pipeline, dataset_dir)
         self.out_dir = Path(out_root) / self.ds.name
-        self.jobs = jobs
+        self.jobs = jobs or default_jobs()
         self.console = console
         self._refs: dict[str, ArtifactRef] | None = None
 

@@ -128,7 +128,7 @@ def run(demos: Demonstrations, *, params: JointAnglesParams, space: str, robot: 
     if robot != "baxter":
         raise ConfigError(f"key 'robot': joint_angles maps a person's arm to Baxter's; got robot = {robot!r} for a "
                           f"skeleton source in joint space (set robot = \"baxter\", or space = \"cartesian\" with "
-                          f"channels such as HandRight.x/y/z)")
+                          f"channels such as HandRight.x/y/z)", key=("robot",))
     side = params.arm
     fixed = dict(params.fixed)
     t0 = time.perf_counter()
