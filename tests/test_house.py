@@ -257,3 +257,32 @@ def test_a_judge_that_is_not_an_output_is_refused(proj):
                        packages=("tproj",), scenarios="scenarios")
     with pytest.raises(ConfigError, match="judges scenarios with 'vc', which is not one of its outputs"):
         Runner(bad, ds, out)
+
+
+def test_the_import_scan_finds_every_form():
+    from pipeline.graph import _imports
+
+    text = textwrap.dedent('''
+        """Docs."""
+        from __future__ import annotations
+        import numpy as np, rerun.blueprint as rrb
+        from . import sibling
+        from .. import cousin
+        from .sub.deep import (
+            alpha,
+            beta as b,
+        )
+        from kernels import dtw  # a submodule
+        __distributions__ = ("example-robot-data",)
+
+        def lazy():
+            import pybullet
+            from stages.types import Demo
+        ''')
+    names, dists = _imports(text, "stages.pkg.mod", False)
+    assert {"numpy", "rerun.blueprint", "stages.pkg", "stages.pkg.sibling", "stages", "stages.cousin",
+            "stages.pkg.sub.deep", "stages.pkg.sub.deep.alpha", "stages.pkg.sub.deep.beta", "kernels",
+            "kernels.dtw", "pybullet", "stages.types", "stages.types.Demo"} <= names
+    assert "__future__" not in names and dists == {"example-robot-data"}
+    names, _ = _imports("from . import x\n", "stages.pkg", True)  # in a package's __init__
+    assert names == {"stages.pkg", "stages.pkg.x"}
