@@ -73,3 +73,9 @@ def test_several_datasets_in_one_run_and_bad_input_stops_at_its_dataset(tmp_path
 def test_view_without_recordings_is_a_clear_error(tmp_path, run_lfd):
     code, _, err = run_lfd("view", "datasets/lasa_sine", "--out", tmp_path / "none")
     assert code == 2 and "no recordings under" in err
+
+
+def test_status_elsewhere_says_where_it_looked(tmp_path, run_lfd):
+    code, stdout, err = run_lfd("status", ROOT / "datasets" / "lasa_sine", "--out", tmp_path / "nowhere")
+    assert code == 0 and stdout.split()[:2] == ["ingest", "missing"]
+    assert f"looked in {tmp_path / 'nowhere' / 'lasa_sine'}" in err and "--out decides" in err

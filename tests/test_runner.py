@@ -158,3 +158,24 @@ def test_array_hash_covers_dtype_and_shape():
     assert hash_arrays({"a": a}) != hash_arrays({"b": a})
     assert hash_arrays({"a": a}, {"m": 1}) != hash_arrays({"a": a}, {"m": 2})
     assert hash_arrays({"a": a, "b": a}) == hash_arrays({"b": a, "a": a.copy()})
+
+
+def test_raw_files_are_read_only_when_needed(ds, tmp_path):
+    """Constructing a runner (what `lfd view` does) reads no raw file; status and run do, and say which is
+    missing."""
+    run(ds, tmp_path / "o")
+    (ds / "n.txt").unlink()
+    r = Runner(PIPELINE, ds, tmp_path / "o")
+    assert r.out_dir == tmp_path / "o" / "ds"
+    with pytest.raises(ConfigError, match=r"'\*\.txt' matches no file"):
+        r.status()
+
+
+def test_report_numbers_stay_numbers(ds, tmp_path):
+    r, _ = run(ds, tmp_path / "o")
+    report = json.loads((tmp_path / "o" / "ds" / "report.json").read_text())
+    assert all(isinstance(s["seconds"], float) for s in report["stages"])
+    from pipeline.runner import _json_value
+
+    assert json.dumps({"k": np.int64(3), "x": np.float32(0.5), "a": np.arange(2)}, default=_json_value) == \
+        '{"k": 3, "x": 0.5, "a": [0, 1]}'
