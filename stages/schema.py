@@ -8,7 +8,7 @@ Example::
     channels = ["x", "y"]      # optional: the channels to keep, in order
 
     [source]
-    format = "lasa"            # lasa | kinect_csv | ntu_skeleton | baxter_csv | kuka_fri | mcap | csv
+    format = "lasa"            # lasa | kinect_csv | ntu_skeleton | baxter_csv | kuka_fri | mcap | csv | mat
     shape = "Sine"
 
     [params.ingest]
@@ -99,10 +99,33 @@ class CsvSource(_Files):
         return self
 
 
+class MatSource(_Files):
+    """MATLAB ``.mat`` (MAT 5): the demos located by a path in the file (see ``stages.ingest.mat_io``)."""
+
+    format: Literal["mat"]
+    demos: str = Field(pattern=r"^[A-Za-z]\w*(\{\})?(\.[A-Za-z]\w*(\{\})?)*$",
+                       description="path to each demo's samples: names joined by '.', one '{}' running over a "
+                                   "cell or struct array, e.g. \"demos{}.pos\" or \"smoothData{}\"")
+    time: Optional[str] = Field(None, pattern=r"^[A-Za-z]\w*(\{\})?(\.[A-Za-z]\w*(\{\})?)*$",
+                                description="path to each demo's time (s), e.g. \"demos{}.time\"")
+    rate_hz: Optional[float] = Field(None, gt=0, le=100000, description="sample rate when the file has no time")
+    layout: Literal["auto", "samples_x_channels", "channels_x_samples"] = "auto"
+    columns: tuple[str, ...] = Field((), description="channel names (default x, y, z for up to 3 channels)")
+    unit: str = Field("m", description="the samples' unit (converted to SI)")
+
+    @model_validator(mode="after")
+    def _one_clock(self):
+        if (self.time is None) == (self.rate_hz is None):
+            raise ValueError("give time (a path to each demo's times) or rate_hz (the sample rate), one of them")
+        if self.unit not in UNIT_TO_SI:
+            raise ValueError(f"unknown unit {self.unit!r}; known: {sorted(UNIT_TO_SI)}")
+        return self
+
+
 #: One model per source format, told apart by ``format`` (its reader is registered in
 #: ``stages.ingest.readers.READERS``: adding a format touches this file and that one).
 Source = Annotated[Union[LasaSource, KinectCsvSource, NtuSkeletonSource, BaxterCsvSource, KukaFriSource,
-                         McapSource, CsvSource], Field(discriminator="format")]
+                         McapSource, CsvSource, MatSource], Field(discriminator="format")]
 SKELETON_FORMATS = ("kinect_csv", "ntu_skeleton")
 
 

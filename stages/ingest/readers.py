@@ -292,6 +292,46 @@ def _read_mcap(display, name, data, source, channels, space):
     return read_mcap(display, name, data, source.topic, channels)
 
 
+#: Magic bytes of binary formats, what they are, and the source.format that reads them (None: none does yet).
+MAGIC = (
+    (0, b"#ROSBAG V2.0", "a ROS 1 bag", None),
+    (0, b"\x89MCAP0\r\n", "an MCAP file", "mcap"),
+    (0, b"MATLAB 5.0 MAT-file", "a MATLAB MAT 5 file", "mat"),
+    (0, b"\x89HDF\r\n\x1a\n", "an HDF5 file (MATLAB 7.3?)", None),
+    (512, b"\x89HDF\r\n\x1a\n", "a MATLAB 7.3 (HDF5) file", None),
+    (0, b"SQLite format 3\x00", "an SQLite database (a rosbag2 .db3?)", None),
+)
+
+
+def sniff(data: bytes) -> tuple[str, str | None] | None:
+    """(what the bytes look like, the format that reads them) for a known binary format, else None."""
+    for offset, magic, what, fmt in MAGIC:
+        if data[offset:offset + len(magic)] == magic:
+            return what, fmt
+    return None
+
+
+def check_format(display: str, data: bytes, declared: str) -> None:
+    """A file whose magic bytes say it is another format than the declared one is an error that says
+    which format it looks like."""
+    seen = sniff(data)
+    if seen is None or seen[1] == declared:
+        return
+    what, fmt = seen
+    todo = (f'set source.format = "{fmt}"' if fmt else "no reader of this project reads it yet")
+    if seen[1] is None and declared == "mat" and "HDF5" in what:
+        return  # the MAT reader explains what to do with MAT 7.3
+    raise InputError(f"{display}: declared as source.format = \"{declared}\", but its first bytes say it is "
+                     f"{what}: {todo}")
+
+
+def _read_mat(files, source, channels, space):
+    from stages.ingest.mat_io import read_mat
+
+    return [d for f in files.files
+            for d in read_mat(f.display, PurePosixPath(f.name).stem, f.data, source, channels, space)]
+
+
 READERS = {
     "lasa": lambda files, source, channels, space: read_lasa(source.shape, channels),
     "kinect_csv": _per_file(lambda d, n, b, source, channels, space: read_kinect_csv(d, n, b)),
@@ -301,4 +341,5 @@ READERS = {
     "kuka_fri": _per_file(lambda d, n, b, source, channels, space: read_kuka_fri(d, n, b, channels)),
     "mcap": _per_file(_read_mcap),
     "csv": _per_file(lambda d, n, b, source, channels, space: read_plain_csv(d, n, b, source, channels, space)),
+    "mat": _read_mat,
 }
