@@ -94,6 +94,8 @@ def read_mat(display: str, name: str, data: bytes, source, channels: Sequence[st
     from scipy.io import loadmat
     from scipy.io.matlab import MatReadError
 
+    from stages.ingest.readers import _select
+
     if data[:8] == HDF5_MAGIC or data[512:520] == HDF5_MAGIC:
         raise InputError(f"{display}: a MAT 7.3 file (HDF5), which this reader does not read; save it as MAT 5 "
                          f"in MATLAB (save(..., '-v7')) or Octave (save -mat7-binary)")
@@ -123,13 +125,7 @@ def read_mat(display: str, name: str, data: bytes, source, channels: Sequence[st
                                    tuple(f"c{i}" for i in range(x.shape[1])))
         if len(names) != x.shape[1]:
             raise InputError(f"{display}: {where} has {x.shape[1]} channels; source.columns names {len(names)}")
-        idx = list(range(len(names)))
-        if channels:
-            missing = [c for c in channels if c not in names]
-            if missing:
-                raise InputError(f"{display}: channel(s) {missing} named by dataset key 'channels' are not in "
-                                 f"{where}; its channels: {list(names)} (source.columns names them)")
-            idx = [names.index(c) for c in channels]
+        idx = _select(display, channels, names, f"{where} (source.columns names its channels)")
         out.append(RawDemo(name=f"{name}_{k + 1}", source=f"{display}:{where}", time=t, values=x[:, idx] * factor,
                            records=np.arange(1, len(t) + 1), channels=tuple(names[i] for i in idx),
                            units=(si,) * len(idx), kind=space,
