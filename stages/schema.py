@@ -24,9 +24,14 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
 from stages.units import UNIT_TO_SI
+
+
+#: Integers and booleans as TOML writes them: "20" (a string) or true is not silently a number, 1.5 is not 1.
+Int = Annotated[int, Strict()]
+Bool = Annotated[bool, Strict()]
 
 
 class _Model(BaseModel):
@@ -37,7 +42,7 @@ class _Files(_Model):
     """A source read from files: ``files`` are globs relative to the dataset folder, one demo per file."""
 
     files: tuple[str, ...] = Field(min_length=1, description="globs relative to the dataset folder")
-    allow_outside: bool = Field(False, description="let `files` point outside the dataset folder")
+    allow_outside: Bool = Field(False, description="let `files` point outside the dataset folder")
 
 
 class LasaSource(_Model):
@@ -57,7 +62,7 @@ class NtuSkeletonSource(_Files):
     """NTU RGB+D ``.skeleton`` files (no timestamps: ``frame_rate``)."""
 
     format: Literal["ntu_skeleton"]
-    body: int = Field(0, ge=0, le=1000, description="which body, in order of first appearance")
+    body: Int = Field(0, ge=0, le=1000, description="which body, in order of first appearance")
     frame_rate: float = Field(30.0, gt=0, le=1000, description="frames per second")
 
 
@@ -185,13 +190,13 @@ class Scenario(_Model):
 class IngestParams(_Model):
     """Normalisation of every demo (see ``stages.ingest.normalise``)."""
 
-    dedup: bool = Field(True, description="drop repeated identical samples (counted)")
+    dedup: Bool = Field(True, description="drop repeated identical samples (counted)")
     gap_factor: float = Field(1.5, gt=1.0, le=100, description="a step longer than this x the median "
                               "step counts as dropped frames")
-    trim_still: bool = Field(False, description="cut still segments at the start and end")
+    trim_still: Bool = Field(False, description="cut still segments at the start and end")
     still_tolerance: float = Field(1e-3, gt=0, description="a sample within this of the first (last) one, "
                                    "in every channel, is still (channel units)")
-    min_samples: int = Field(2, ge=2, description="fewer samples than this in a demo is an error")
+    min_samples: Int = Field(2, ge=2, description="fewer samples than this in a demo is an error")
 
 
 class JointAnglesParams(_Model):
@@ -202,18 +207,18 @@ class JointAnglesParams(_Model):
     method: Literal["geometric", "optimise"] = Field("geometric", description="geometric: the paper's angle "
                                                      "formulas mapped joint by joint; optimise: per-frame "
                                                      "least squares on the segment directions within the limits")
-    compare: bool = Field(True, description="also run the other method and report its retargeting error")
-    trust_inferred: bool = Field(False, description="use inferred joints as tracked (else they are gaps)")
+    compare: Bool = Field(True, description="also run the other method and report its retargeting error")
+    trust_inferred: Bool = Field(False, description="use inferred joints as tracked (else they are gaps)")
     max_gap_s: float = Field(0.25, ge=0, le=10, description="untracked runs up to this long are "
                              "interpolated; longer ones (and runs at either end) are cut")
     smoothing_window_s: float = Field(0.2, ge=0, le=5, description="Savitzky-Golay window on the joint "
                                       "positions (0: off)")
-    smoothing_order: int = Field(2, ge=1, le=5)
+    smoothing_order: Int = Field(2, ge=1, le=5)
     degenerate_deg: float = Field(10.0, gt=0, lt=90, description="a plane or azimuth whose defining sine is "
                                   "below sin(this) is undefined: the angle is bridged from its neighbours")
     glitch_deg: float = Field(45.0, ge=0, le=180, description="an angle further than this from its running "
                               "median is a tracking glitch: flagged and bridged (0: off)")
-    glitch_window: int = Field(7, ge=3, le=101, description="frames of the running median (odd)")
+    glitch_window: Int = Field(7, ge=3, le=101, description="frames of the running median (odd)")
 
     @field_validator("glitch_window")
     @classmethod
@@ -234,13 +239,13 @@ class DtwAlignParams(_Model):
                              "DTW barycenter average (Petitjean et al. 2011), started from the medoid")
     band: Optional[float] = Field(None, gt=0, le=1, description="Sakoe-Chiba half-width as a fraction of "
                                   "the longer demo")
-    band_cells: Optional[int] = Field(None, ge=1, description="Sakoe-Chiba half-width in samples")
-    standardize: bool = Field(False, description="align on channels standardised with statistics pooled "
+    band_cells: Optional[Int] = Field(None, ge=1, description="Sakoe-Chiba half-width in samples")
+    standardize: Bool = Field(False, description="align on channels standardised with statistics pooled "
                               "over all demos (outputs stay in SI units)")
-    dba_iterations: int = Field(20, ge=1, le=500)
+    dba_iterations: Int = Field(20, ge=1, le=500)
     dba_tol: float = Field(1e-6, ge=0, description="stop DBA when the summed cost falls by less than this "
                            "fraction")
-    checkpoint: Optional[int] = Field(None, ge=2, description="anti-diagonals between DTW checkpoints "
+    checkpoint: Optional[Int] = Field(None, ge=2, description="anti-diagonals between DTW checkpoints "
                                       "(speed / memory trade-off; default minimises memory)")
 
     @model_validator(mode="after")
@@ -253,18 +258,18 @@ class DtwAlignParams(_Model):
 class BicSelectParams(_Model):
     """BIC model selection over K (see ``stages.bic_select``)."""
 
-    k_min: int = Field(1, ge=1, le=200)
-    k_max: int = Field(30, ge=1, le=200)
+    k_min: Int = Field(1, ge=1, le=200)
+    k_max: Int = Field(30, ge=1, le=200)
     rule: Literal["cv", "ess", "naive"] = Field("cv", description="cv: the K of greatest leave-one-demo-out "
                                                 "held-out log-likelihood (one demo: least GMR error on held-out "
                                                 "time blocks); ess: least BIC with the effective sample size; "
                                                 "naive: least BIC, every sample independent")
-    blocks: int = Field(40, ge=5, le=200, description="one demo: the contiguous time blocks of the held-out "
+    blocks: Int = Field(40, ge=5, le=200, description="one demo: the contiguous time blocks of the held-out "
                         "test (every fifth interior block held out per fold)")
-    block_samples: int = Field(300, ge=20, le=100000, description="one demo: about this many samples are fitted")
+    block_samples: Int = Field(300, ge=20, le=100000, description="one demo: about this many samples are fitted")
     warn_ratio: float = Field(2.0, gt=1, description="warn when the chosen K's error is more than this times "
                               "the best K's in the range")
-    samples_per_demo: int = Field(100, ge=10, le=100000, description="the fits use every k-th sample so "
+    samples_per_demo: Int = Field(100, ge=10, le=100000, description="the fits use every k-th sample so "
                                   "that about this many remain per demo (smooth demos carry far fewer "
                                   "effective samples; see n_effective in the manifest)")
     reg_covar: float = Field(1e-6, gt=0, le=1.0)
@@ -283,7 +288,7 @@ class BicSelectParams(_Model):
 class GmmGmrParams(_Model):
     """GMM (k-means init + EM, scikit-learn) over (time, channels) and GMR (see ``stages.gmm_gmr``)."""
 
-    n_components: Optional[int] = Field(None, ge=1, le=200, description="K; default: bic_select's choice "
+    n_components: Optional[Int] = Field(None, ge=1, le=200, description="K; default: bic_select's choice "
                                         "(the paper ran BIC, then fixed K = 20)")
     reg_covar: float = Field(1e-6, gt=0, le=1.0, description="added to covariance diagonals (DTW "
                              "duplicates samples, which makes covariances singular otherwise)")
@@ -294,10 +299,10 @@ class GmmGmrParams(_Model):
                             "demo's detail or DTW's repeated samples and make the GMR mean ripple")
     init: Literal["kmeans", "time"] = Field("kmeans", description="with em = sklearn")
     em: Literal["compiled", "sklearn"] = "compiled"
-    max_iter: int = Field(300, ge=1, le=10000)
+    max_iter: Int = Field(300, ge=1, le=10000)
     tol: float = Field(1e-3, gt=0, description="EM stops when the mean log-likelihood per sample rises by "
                        "less than this (scikit-learn's default)")
-    seed: int = Field(0, ge=0)
+    seed: Int = Field(0, ge=0)
 
     @model_validator(mode="after")
     def _sklearn_has_one_reg(self):
@@ -313,14 +318,14 @@ class DmpParams(_Model):
     encoding: Literal["rbf", "gmr"] = Field("rbf", description="rbf: normalised RBF weights fitted by "
                                             "least squares to the GMR trajectory; gmr: the paper's GMM/GMR "
                                             "over (s, f) of all aligned demos")
-    n_weights: int = Field(50, ge=2, le=2000)
-    gmr_components: int = Field(15, ge=1, le=200)
+    n_weights: Int = Field(50, ge=2, le=2000)
+    gmr_components: Int = Field(15, ge=1, le=200)
     stiffness: float = Field(1000.0, gt=0, description="K; damping D = 2 sqrt(K) (stiff: the rollout follows "
                              "the learned shape closely)")
     alpha: float = Field(4.0, gt=0, description="phase decay: s(tau) = exp(-alpha)")
     ridge: float = Field(1e-8, ge=0)
     control_rate_hz: float = Field(100.0, gt=0, le=10000, description="output sample rate")
-    substeps: int = Field(10, ge=1, le=1000, description="integration steps per output sample")
+    substeps: Int = Field(10, ge=1, le=1000, description="integration steps per output sample")
     settle: float = Field(0.5, ge=0, le=5, description="the rollout runs this fraction of tau past the "
                           "demonstrated duration, where the forcing term fades out and the system comes "
                           "to rest on the goal (a demo, or a GMR mean, that ends still moving "
@@ -346,7 +351,9 @@ class Params(_Model):
 
 
 class DatasetConfig(_Model):
-    name: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_\-\.]+$")
+    name: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_\-][A-Za-z0-9_\-\.]*$", max_length=100,
+                                description="the output folder's name (OUT/<name>): letters, digits, _ - and "
+                                            "dots, not first (\".\" and \"..\" would write outside OUT)")
     description: str = ""
     robot: Literal["kuka_iiwa", "baxter"]
     space: Literal["joint", "cartesian"]

@@ -232,6 +232,12 @@ HOLES = {
     "whole skeleton as a Cartesian dataset": ('robot = "baxter"\nspace = "cartesian"\n[source]\nformat = "kinect_csv"\nfiles = ["a.csv"]\n',
                                               {"a.csv": KINECT_OK}, r"dataset\.toml:2: key 'space': a skeleton has 25 joints"),
     "lasa with files": (LASA + 'files = ["a.csv"]\n', {}, r"dataset\.toml:6: key 'source\.files': unknown key 'files'"),
+    "name that leaves the output folder": ('name = ".."\n' + LASA, {}, r"dataset\.toml:1: key 'name': String should match pattern"),
+    "name that is the output folder": ('name = "."\n' + LASA, {}, r"dataset\.toml:1: key 'name': String should match pattern"),
+    "name too long for a folder": (f'name = "{"a" * 300}"\n' + LASA, {}, r"dataset\.toml:1: key 'name': String should have at most 100 characters"),
+    "number given as a string": (LASA + '[params.gmm_gmr]\nn_components = "20"\n', {}, r"dataset\.toml:7: key 'params\.gmm_gmr\.n_components': Input should be a valid integer, found '20'"),
+    "number given as a boolean": (LASA + '[params.gmm_gmr]\nn_components = true\n', {}, r"dataset\.toml:7: key 'params\.gmm_gmr\.n_components': Input should be a valid integer, found True"),
+    "boolean given as a number": (LASA + '[params.ingest]\ntrim_still = 1\n', {}, r"dataset\.toml:7: key 'params\.ingest\.trim_still': Input should be a valid boolean, found 1"),
     "NaN in a scenario": (LASA + '[[scenarios]]\nname = "n"\nexpect = "success"\noffset = [nan, 0.0]\n', {},
                           r"dataset\.toml:9: key 'scenarios\[0\]\.offset\[0\]': Input should be a finite number"),
 }
