@@ -28,7 +28,6 @@ from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, mode
 
 from stages.units import UNIT_TO_SI
 
-
 #: Integers and booleans as TOML writes them: "20" (a string) or true is not silently a number, 1.5 is not 1.
 Int = Annotated[int, Strict()]
 Bool = Annotated[bool, Strict()]
