@@ -8,7 +8,7 @@ Example::
     channels = ["x", "y"]      # optional: the channels to keep, in order
 
     [source]
-    format = "lasa"            # lasa | kinect_csv | ntu_skeleton | baxter_csv | kuka_fri | mcap | csv | mat
+    format = "lasa"            # lasa | kinect_csv | ntu_skeleton | baxter_csv | kuka_fri | mcap | csv | mat | rosbag
     shape = "Sine"
 
     [params.ingest]
@@ -126,10 +126,37 @@ class MatSource(_Files):
         return self
 
 
+class RosbagSource(_Files):
+    """A ROS 1 ``.bag`` or a ROS 2 bag folder (see ``stages.ingest.rosbag_io``)."""
+
+    format: Literal["rosbag"]
+    topic: str = Field(min_length=1, description="the topic to read")
+    fields: tuple[str, ...] = Field((), description="field paths, one channel each (e.g. \"pose.position.x\", "
+                                    "\"position[3]\"), for a type that is not JointState or PoseStamped")
+    units: dict[str, str] = Field(default_factory=dict, description="field path -> unit (converted to SI)")
+    time: Literal["header", "receive"] = Field("header", description="header stamp, or the recorder's "
+                                               "receive time")
+    split_gap_s: Optional[float] = Field(None, gt=0, description="cut a bag into demos at pauses longer than this")
+    split_topic: Optional[str] = Field(None, min_length=1, description="cut a bag into demos where a message on "
+                                       "this topic was received (each marks the start of a demo)")
+
+    @model_validator(mode="after")
+    def _known_units(self):
+        bad = sorted(set(self.units.values()) - set(UNIT_TO_SI))
+        if bad:
+            raise ValueError(f"unknown unit(s) {bad}; known: {sorted(UNIT_TO_SI)}")
+        unknown = sorted(set(self.units) - set(self.fields))
+        if unknown:
+            raise ValueError(f"units names {unknown}, which are not among fields {list(self.fields)}")
+        if self.split_gap_s is not None and self.split_topic is not None:
+            raise ValueError("split a bag by split_gap_s or by split_topic, not both")
+        return self
+
+
 #: One model per source format, told apart by ``format`` (its reader is registered in
 #: ``stages.ingest.readers.READERS``: adding a format touches this file and that one).
 Source = Annotated[Union[LasaSource, KinectCsvSource, NtuSkeletonSource, BaxterCsvSource, KukaFriSource,
-                         McapSource, CsvSource, MatSource], Field(discriminator="format")]
+                         McapSource, CsvSource, MatSource, RosbagSource], Field(discriminator="format")]
 SKELETON_FORMATS = ("kinect_csv", "ntu_skeleton")
 
 

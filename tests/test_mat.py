@@ -118,8 +118,8 @@ def test_a_clock_is_required_once(tmp_path):
 @pytest.mark.parametrize("declared,data,looks", [
     ("csv", mat_bytes(c=np.ones((9, 2))), r'a MATLAB MAT 5 file: set source\.format = "mat"'),
     ("baxter_csv", b"\x89MCAP0\r\n" + bytes(64), r'an MCAP file: set source\.format = "mcap"'),
-    ("mcap", b"#ROSBAG V2.0\n" + bytes(64), r"a ROS 1 bag: no reader of this project reads it yet"),
-    ("kuka_fri", b"SQLite format 3\x00" + bytes(64), r"an SQLite database"),
+    ("mcap", b"#ROSBAG V2.0\n" + bytes(64), r'a ROS 1 bag: set source\.format = "rosbag"'),
+    ("kuka_fri", b"SQLite format 3\x00" + bytes(64), r'an SQLite database \(a rosbag2 \.db3\?\): set .*"rosbag"'),
 ])
 def test_a_misdeclared_format_is_named_from_its_bytes(tmp_path, declared, data, looks):
     extra = {"csv": "", "baxter_csv": "", "kuka_fri": "", "mcap": 'topic = "/x"\n'}[declared]

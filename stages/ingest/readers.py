@@ -294,12 +294,12 @@ def _read_mcap(display, name, data, source, channels, space):
 
 #: Magic bytes of binary formats, what they are, and the source.format that reads them (None: none does yet).
 MAGIC = (
-    (0, b"#ROSBAG V2.0", "a ROS 1 bag", None),
+    (0, b"#ROSBAG V2.0", "a ROS 1 bag", "rosbag"),
     (0, b"\x89MCAP0\r\n", "an MCAP file", "mcap"),
     (0, b"MATLAB 5.0 MAT-file", "a MATLAB MAT 5 file", "mat"),
     (0, b"\x89HDF\r\n\x1a\n", "an HDF5 file (MATLAB 7.3?)", None),
     (512, b"\x89HDF\r\n\x1a\n", "a MATLAB 7.3 (HDF5) file", None),
-    (0, b"SQLite format 3\x00", "an SQLite database (a rosbag2 .db3?)", None),
+    (0, b"SQLite format 3\x00", "an SQLite database (a rosbag2 .db3?)", "rosbag"),
 )
 
 
@@ -332,6 +332,12 @@ def _read_mat(files, source, channels, space):
             for d in read_mat(f.display, PurePosixPath(f.name).stem, f.data, source, channels, space)]
 
 
+def _read_rosbag(files, source, channels, space):
+    from stages.ingest.rosbag_io import read_rosbags
+
+    return read_rosbags(files, source, channels, space)
+
+
 READERS = {
     "lasa": lambda files, source, channels, space: read_lasa(source.shape, channels),
     "kinect_csv": _per_file(lambda d, n, b, source, channels, space: read_kinect_csv(d, n, b)),
@@ -342,4 +348,5 @@ READERS = {
     "mcap": _per_file(_read_mcap),
     "csv": _per_file(lambda d, n, b, source, channels, space: read_plain_csv(d, n, b, source, channels, space)),
     "mat": _read_mat,
+    "rosbag": _read_rosbag,
 }
