@@ -231,3 +231,20 @@ def test_lfd_run_reads_a_ros1_bag(tmp_path):
     r = CliRunner().invoke(app, ["run", str(folder), "--out", str(tmp_path / "o")])
     assert r.exit_code == 0, r.stderr
     assert (tmp_path / "o" / "d" / "dmp" / "manifest.json").is_file()
+
+
+def test_lfd_run_reads_a_ros2_bag_folder(tmp_path):
+    path = shared("kuka_iiwa14", "handguiding", "shake_demo1.txt")
+    raw = read_kuka_fri(str(path), "shake", path.read_bytes(), ())
+    ts = _store(False)
+    folder = write_dataset(tmp_path / "d", 'robot = "kuka_iiwa"\nspace = "joint"\n[source]\nformat = "rosbag"\n'
+                           'files = ["shake_bag/*"]\ntopic = "/iiwa/joint_states"\n')
+    ns = np.round(raw.time * 1e9).astype(np.int64)
+    write_ros2(folder / "shake_bag", "/iiwa/joint_states", joint_states(ts, ns, raw.channels, raw.values), ts,
+               "sensor_msgs/msg/JointState")
+    r = CliRunner().invoke(app, ["run", str(folder), "--out", str(tmp_path / "o"), "--only", "ingest"])
+    assert r.exit_code == 0, r.stderr
+    import json
+
+    m = json.loads((tmp_path / "o" / "d" / "ingest" / "manifest.json").read_text())["metrics"]
+    assert m["summary"]["demos"] == 1 and m["demos"][0]["name"] == "shake_bag"
