@@ -19,6 +19,20 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 POSE_CHANNELS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 
+def joint_positions(names: list[str] | None, msg, where) -> tuple[list[str], list[int]]:
+    """(the joints to keep, their indices in this JointState ``msg``): ``names`` or, if None, the message's
+    own; an unknown name, or names and positions of different lengths, is an error at ``where``."""
+    if names is None:
+        names = list(msg.name)
+    index = {n: i for i, n in enumerate(msg.name)}
+    missing = [n for n in names if n not in index]
+    if missing:
+        raise InputError(f"{where}: unknown joint name(s) {missing}; the message has {list(msg.name)}")
+    if len(msg.position) != len(msg.name):
+        raise InputError(f"{where}: {len(msg.name)} names but {len(msg.position)} positions")
+    return names, [index[n] for n in names]
+
+
 _TIME = """================================================================================
 MSG: builtin_interfaces/Time
 int32 sec
@@ -82,17 +96,8 @@ def read_mcap(display: str, name: str, data: bytes, topic: str, channels: Sequen
             msg = decoder(message.data)
             k = len(rows)
             if schema_name == JOINT_STATE:
-                if names is None:
-                    names = list(msg.name)
-                index = {n: i for i, n in enumerate(msg.name)}
-                missing = [n for n in names if n not in index]
-                if missing:
-                    raise InputError(f"{display}, message {k + 1} on '{topic}': unknown joint name(s) {missing}; "
-                                     f"the message has {list(msg.name)}")
-                if len(msg.position) != len(msg.name):
-                    raise InputError(f"{display}, message {k + 1} on '{topic}': {len(msg.name)} names but "
-                                     f"{len(msg.position)} positions")
-                rows.append([msg.position[index[n]] for n in names])
+                names, take = joint_positions(names, msg, f"{display}, message {k + 1} on '{topic}'")
+                rows.append([msg.position[i] for i in take])
             else:
                 p, q = msg.pose.position, msg.pose.orientation
                 rows.append([p.x, p.y, p.z, q.x, q.y, q.z, q.w])

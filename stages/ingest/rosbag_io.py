@@ -25,7 +25,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from contract.errors import InputError
-from stages.ingest.mcap_io import POSE_CHANNELS
+from stages.ingest.mcap_io import POSE_CHANNELS, joint_positions
 from stages.ingest.tables import RawDemo
 from stages.units import UNIT_TO_SI
 
@@ -141,14 +141,8 @@ def _read_bag(path: Path, display: str, source, channels: Sequence[str]):
                 raise InputError(f"{where}: cannot decode {conn.msgtype} ({type(e).__name__}: {e})") from None
             if joints:
                 if msg.name != seen_names:  # the joint order is looked up once per change, not per message
-                    if names is None:
-                        names = list(msg.name)
-                    index = {n: i for i, n in enumerate(msg.name)}
-                    missing = [n for n in names if n not in index]
-                    if missing:
-                        raise InputError(f"{where}: unknown joint name(s) {missing}; the message has "
-                                         f"{list(msg.name)}")
-                    seen_names, take = msg.name, np.array([index[n] for n in names])
+                    names, take = joint_positions(names, msg, where)
+                    seen_names, take = msg.name, np.array(take)
                 if len(msg.position) != len(msg.name):
                     raise InputError(f"{where}: {len(msg.name)} names but {len(msg.position)} positions")
                 rows.append(msg.position[take])
