@@ -12,7 +12,7 @@ per channel, with D = 2 sqrt(K) (critical damping) and f(s) learned from a demon
 
 The forcing term is encoded either by normalised radial basis functions,
 ``f(s) = s * sum_i psi_i(s) w_i / sum_i psi_i(s)`` with ``psi_i(s) = exp(-h_i (s - c_i)^2)``, the
-weights fitted by (ridge) least squares, or by the paper's GMM/GMR over (s, f) (``stages.gmm_gmr``).
+weights fitted by (ridge) least squares, or by the paper's GMM/GMR over (s, f) (``kernels.gmr``).
 Because f depends on the phase only, it is tabulated at the output samples (linearly interpolated at
 the substeps; the phase itself is exact) and the rollout is a
 compiled fixed-step loop (semi-implicit Euler at ``substeps`` per output sample) vectorised over channels.

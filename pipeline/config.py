@@ -100,7 +100,7 @@ def validate(model: type, data: dict[str, Any], text: str, path: Path, context: 
 
 def _describe(model: type, err: dict) -> tuple[list, str]:
     """(the key's location in the file, a message) of one pydantic error."""
-    loc = _file_loc(model, err["loc"])
+    loc = _walk(model, err["loc"])[0]
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
         msg = f"unknown key '{loc[-1]}'"
@@ -110,9 +110,9 @@ def _describe(model: type, err: dict) -> tuple[list, str]:
     elif err["type"] == "missing":
         msg = "required here, and missing"
     elif err["type"] == "union_tag_invalid":
-        loc = loc + [err["ctx"]["discriminator"].strip("'")]
-        msg = f"unknown {err['ctx']['discriminator'].strip(chr(39))} {err['ctx']['tag']!r}; one of " \
-              f"{err['ctx']['expected_tags']}"
+        tag = err["ctx"]["discriminator"].strip("'")
+        loc = loc + [tag]
+        msg = f"unknown {tag} {err['ctx']['tag']!r}; one of {err['ctx']['expected_tags']}"
     elif "input" in err and err["type"] not in ("missing", "value_error") and not isinstance(err["input"], dict):
         msg += f", found {err['input']!r}"
     return loc, msg
@@ -150,10 +150,6 @@ def _walk(model: type, loc: Sequence[Any]) -> tuple[list, list]:
         out.append(part)
         current = []
     return out, current
-
-
-def _file_loc(model: type, loc: Sequence[Any]) -> list:
-    return _walk(model, loc)[0]
 
 
 def _allowed_keys(model: type, loc: Sequence[Any]) -> list[str]:

@@ -24,13 +24,24 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
 from stages.units import UNIT_TO_SI
 
 #: Integers and booleans as TOML writes them: "20" (a string) or true is not silently a number, 1.5 is not 1.
 Int = Annotated[int, Strict()]
 Bool = Annotated[bool, Strict()]
+
+
+def _known_unit(u: str) -> str:
+    if u not in UNIT_TO_SI:
+        raise ValueError(f"unknown unit {u!r}; known: {sorted(UNIT_TO_SI)}")
+    return u
+
+
+#: A unit a source may declare (converted to SI by ingest), and a mapping of names to such units.
+Unit = Annotated[str, AfterValidator(_known_unit)]
+Units = dict[str, Unit]
 
 
 class _Model(BaseModel):
@@ -90,14 +101,11 @@ class CsvSource(_Files):
     format: Literal["csv"]
     time_column: str = Field("time", min_length=1, description="the time column")
     time_unit: Literal["s", "ms", "us", "ns"] = "s"
-    units: dict[str, str] = Field(default_factory=dict, description="column -> unit (converted to SI); "
+    units: Units = Field(default_factory=dict, description="column -> unit (converted to SI); "
                                   "every key must be a column of the files")
 
     @model_validator(mode="after")
-    def _known_units(self):
-        bad = sorted(set(self.units.values()) - set(UNIT_TO_SI))
-        if bad:
-            raise ValueError(f"unknown unit(s) {bad}; known: {sorted(UNIT_TO_SI)}")
+    def _time_has_its_own_unit(self):
         if self.time_column in self.units:
             raise ValueError(f"the time column '{self.time_column}' takes its unit from time_unit, not units")
         return self
@@ -115,14 +123,12 @@ class MatSource(_Files):
     rate_hz: Optional[float] = Field(None, gt=0, le=100000, description="sample rate when the file has no time")
     layout: Literal["auto", "samples_x_channels", "channels_x_samples"] = "auto"
     columns: tuple[str, ...] = Field((), description="channel names (default x, y, z for up to 3 channels)")
-    unit: str = Field("m", description="the samples' unit (converted to SI)")
+    unit: Unit = Field("m", description="the samples' unit (converted to SI)")
 
     @model_validator(mode="after")
     def _one_clock(self):
         if (self.time is None) == (self.rate_hz is None):
             raise ValueError("give time (a path to each demo's times) or rate_hz (the sample rate), one of them")
-        if self.unit not in UNIT_TO_SI:
-            raise ValueError(f"unknown unit {self.unit!r}; known: {sorted(UNIT_TO_SI)}")
         return self
 
 
@@ -133,7 +139,7 @@ class RosbagSource(_Files):
     topic: str = Field(min_length=1, description="the topic to read")
     fields: tuple[str, ...] = Field((), description="field paths, one channel each (e.g. \"pose.position.x\", "
                                     "\"position[3]\"), for a type that is not JointState or PoseStamped")
-    units: dict[str, str] = Field(default_factory=dict, description="field path -> unit (converted to SI)")
+    units: Units = Field(default_factory=dict, description="field path -> unit (converted to SI)")
     time: Literal["header", "receive"] = Field("header", description="header stamp, or the recorder's "
                                                "receive time")
     split_gap_s: Optional[float] = Field(None, gt=0, description="cut a bag into demos at pauses longer than this")
@@ -141,10 +147,7 @@ class RosbagSource(_Files):
                                        "this topic was received (each marks the start of a demo)")
 
     @model_validator(mode="after")
-    def _known_units(self):
-        bad = sorted(set(self.units.values()) - set(UNIT_TO_SI))
-        if bad:
-            raise ValueError(f"unknown unit(s) {bad}; known: {sorted(UNIT_TO_SI)}")
+    def _consistent(self):
         unknown = sorted(set(self.units) - set(self.fields))
         if unknown:
             raise ValueError(f"units names {unknown}, which are not among fields {list(self.fields)}")

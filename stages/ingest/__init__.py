@@ -19,7 +19,7 @@ from stages.types import Demonstrations
 
 def read_demos(files: SourceFiles, source: Source, space: str, channels: tuple[str, ...]):
     """Every raw demo of a dataset, as read (before normalisation), by its format's reader."""
-    for f in getattr(files, "files", ()):
+    for f in files.files:
         readers.check_format(f.display, f.data, source.format)
     out = readers.READERS[source.format](files, source, channels, space)
     if channels and source.format in SKELETON_FORMATS:

@@ -234,7 +234,9 @@ def read_plain_csv(display: str, name: str, data: bytes, source: Source, channel
     table = numeric_table(display, rows, linenos, header, f" (the header has {len(header)} columns)")
     ti = header.index(source.time_column)
     others = [h for h in header if h != source.time_column]
-    for k in sorted(set(source.units) - set(others)):
+    unknown = sorted(set(source.units) - set(others))
+    if unknown:
+        k = unknown[0]
         raise ConfigError(f"key 'source.units.{k}': {display}, line {hl}: no column '{k}' in the header {header} "
                           f"(names are case-sensitive)", key=("source", "units", k))
     idx = [header.index(others[i]) for i in _select(display, channels, others, "its header")]
@@ -292,18 +294,18 @@ def _read_mcap(display, name, data, source, channels, space):
     return read_mcap(display, name, data, source.topic, channels)
 
 
-#: Magic bytes of binary formats, what they are, and the source.format that reads them (None: none does yet).
+#: Magic bytes of binary formats, what they are, and the source.format that reads (or explains) them.
 MAGIC = (
     (0, b"#ROSBAG V2.0", "a ROS 1 bag", "rosbag"),
     (0, b"\x89MCAP0\r\n", "an MCAP file", "mcap"),
     (0, b"MATLAB 5.0 MAT-file", "a MATLAB MAT 5 file", "mat"),
-    (0, b"\x89HDF\r\n\x1a\n", "an HDF5 file (MATLAB 7.3?)", None),
-    (512, b"\x89HDF\r\n\x1a\n", "a MATLAB 7.3 (HDF5) file", None),
+    (0, b"\x89HDF\r\n\x1a\n", "an HDF5 file (MATLAB 7.3?)", "mat"),  # the mat reader says what to do with it
+    (512, b"\x89HDF\r\n\x1a\n", "a MATLAB 7.3 (HDF5) file", "mat"),
     (0, b"SQLite format 3\x00", "an SQLite database (a rosbag2 .db3?)", "rosbag"),
 )
 
 
-def sniff(data: bytes) -> tuple[str, str | None] | None:
+def sniff(data: bytes) -> tuple[str, str] | None:
     """(what the bytes look like, the format that reads them) for a known binary format, else None."""
     for offset, magic, what, fmt in MAGIC:
         if data[offset:offset + len(magic)] == magic:
@@ -318,11 +320,8 @@ def check_format(display: str, data: bytes, declared: str) -> None:
     if seen is None or seen[1] == declared:
         return
     what, fmt = seen
-    todo = (f'set source.format = "{fmt}"' if fmt else "no reader of this project reads it yet")
-    if seen[1] is None and declared == "mat" and "HDF5" in what:
-        return  # the MAT reader explains what to do with MAT 7.3
     raise InputError(f"{display}: declared as source.format = \"{declared}\", but its first bytes say it is "
-                     f"{what}: {todo}")
+                     f"{what}: set source.format = \"{fmt}\"")
 
 
 def _read_mat(files, source, channels, space):

@@ -35,13 +35,13 @@ POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 _PART = re.compile(r"^([A-Za-z_]\w*)(?:\[(\d+)\])?$")
 
 
-def _bags(files) -> list[tuple[str, str, list]]:
-    """(display, demo name, [(relative name, bytes)]) per bag: every ROS 1 file alone, the other files
-    grouped by folder (a rosbag2 folder holds ``metadata.yaml``)."""
+def _bags(files) -> list[tuple[str, str, list, bool]]:
+    """(display, demo name, [(relative name, bytes)], is ROS 1) per bag: every ROS 1 file alone, the other
+    files grouped by folder (a rosbag2 folder holds ``metadata.yaml``)."""
     out, folders = [], {}
     for f in files.files:
         if f.data[: len(ROS1_MAGIC)] == ROS1_MAGIC:
-            out.append((f.display, PurePosixPath(f.name).stem, [(PurePosixPath(f.name).name, f.data)]))
+            out.append((f.display, PurePosixPath(f.name).stem, [(PurePosixPath(f.name).name, f.data)], True))
         else:
             folders.setdefault(str(PurePosixPath(f.name).parent), []).append(f)
     for folder, group in folders.items():
@@ -51,7 +51,8 @@ def _bags(files) -> list[tuple[str, str, list]]:
             raise InputError(f"{group[0].display}: neither a ROS 1 bag (no '#ROSBAG V2.0' header) nor part of a "
                              f"ROS 2 bag folder (no metadata.yaml beside it in {display}); source.files names "
                              f"each .bag file, or every file of each rosbag2 folder (\"bag_folder/*\")")
-        out.append((display, PurePosixPath(folder).name or "bag", [(n, f.data) for n, f in zip(names, group)]))
+        out.append((display, PurePosixPath(folder).name or "bag", [(n, f.data) for n, f in zip(names, group)],
+                    False))
     return out
 
 
@@ -191,12 +192,12 @@ def read_rosbags(files, source, channels: Sequence[str], space: str) -> list[Raw
     """Every demo of the bags ``source.files`` names (one per bag, or per stretch between pauses)."""
     out = []
     with tempfile.TemporaryDirectory(prefix="lfd-rosbag-") as tmp:
-        for b, (display, stem, members) in enumerate(_bags(files)):
+        for b, (display, stem, members, ros1) in enumerate(_bags(files)):
             folder = Path(tmp) / str(b)
             folder.mkdir()
             for name, data in members:
                 (folder / name).write_bytes(data)
-            path = folder / members[0][0] if len(members) == 1 and members[0][1][:12] == ROS1_MAGIC else folder
+            path = folder / members[0][0] if ros1 else folder  # rosbags opens a ROS 1 file, a ROS 2 folder
             chans, units, values, ns, received, starts = _read_bag(path, display, source, channels)
             pieces = [np.arange(len(ns))]
             if source.split_gap_s is not None:
