@@ -71,5 +71,17 @@ PIPELINE = PipelineSpec(
             record="stages.dmp.view:record",
             description="GMR trajectory -> DMP, its reproduction and one rollout per scenario",
         ),
+        StageSpec(
+            name="playback",
+            version=1,
+            func="stages.playback:run",
+            inputs=("dmp",),
+            outputs={"playback": "stages.types:PlaybackResult"},
+            config=("scenarios", "space", "robot", "plane", "bodies"),
+            record="stages.playback.view:record",
+            verdicts="playback",
+            description="every scenario played on the robot in PyBullet: limits, contacts, clearance, "
+                        "tracking -> a verdict",
+        ),
     ),
 )

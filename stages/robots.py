@@ -143,3 +143,97 @@ def chain(robot: str, base: str, tip: str) -> Chain:
         trans.append(np.asarray(xyz))
         axes.append(tuple(float(v) for v in (a.get("xyz") if a is not None else "1 0 0").split()))
     return Chain(base, tip, tuple(names), tuple(types), tuple(children), tuple(rots), tuple(trans), tuple(axes))
+
+
+#: Rated axis speeds (rad/s) that playback checks joint speeds against, A1..A7. KUKA's data sheets list them in
+#: deg/s: LBR iiwa 7 R800 98, 98, 100, 130, 140, 180, 180; LBR iiwa 14 R820 85, 85, 100, 75, 130, 135, 135 (a
+#: public iiwa 14 R820 model, e.g. iiwa_stack's, gives A1 1.4834 rad/s = 85 deg/s). pybullet_data's iiwa URDF
+#: says 10 rad/s for every joint, which is not a limit of the real arm. Baxter: its URDF's velocity limits
+#: (1.5 rad/s for s0..e1, 4.0 for w0..w2, as Rethink publishes them).
+RATED_SPEED_DEG_S = {
+    "iiwa7_r800": (98.0, 98.0, 100.0, 130.0, 140.0, 180.0, 180.0),
+    "iiwa14_r820": (85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0),
+}
+KUKA_JOINTS = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
+
+#: Baxter's "untucked" pose (Rethink's baxter_tools tuck_arms.py), where the arm no channel drives is parked.
+BAXTER_UNTUCKED = {
+    "left": {"s0": -0.08, "s1": -1.0, "e0": -1.19, "e1": 1.94, "w0": 0.67, "w1": 1.03, "w2": -0.50},
+    "right": {"s0": 0.08, "s1": -1.0, "e0": 1.19, "e1": 1.94, "w0": -0.67, "w1": 1.03, "w2": 0.50},
+}
+
+
+def rated_speeds(robot: str, rated: str, joints) -> dict[str, float]:
+    """Joint -> the speed (rad/s) checked against: a KUKA data sheet's for the iiwa, the URDF's for Baxter."""
+    import math
+
+    if robot == "kuka_iiwa" and rated != "urdf":
+        return {j: math.radians(v) for j, v in zip(KUKA_JOINTS, RATED_SPEED_DEG_S[rated]) if j in joints}
+    lim = joint_limits(robot)
+    return {j: lim[j].velocity for j in joints if j in lim and lim[j].velocity}
+
+
+def tip_link(robot: str, joints) -> tuple[str, float]:
+    """The link whose frame is the end effector, and the tool's length along its z (filled in by playback)."""
+    if robot == "kuka_iiwa":
+        return "lbr_iiwa_link_7", 0.0
+    side = "right" if any(j.startswith("right_") for j in joints) else "left"
+    return f"{side}_gripper", 0.0
+
+
+def arm_links(robot: str, joints) -> tuple[str, ...]:
+    """The links checked for clearance and contacts: the driven arm's (Baxter) or every link (iiwa)."""
+    import xml.etree.ElementTree as ET2
+
+    root = ET2.parse(urdf_path(robot)).getroot()
+    names = [link.get("name") for link in root.iter("link")]
+    if robot == "kuka_iiwa":
+        return tuple(n for n in names if n != "lbr_iiwa_link_0")
+    side = "right" if any(j.startswith("right_") for j in joints) else "left"
+    return tuple(n for n in names if n.startswith(side + "_") and n not in (f"{side}_arm_mount", f"{side}_torso_itb"))
+
+
+@dataclass(frozen=True)
+class Visual:
+    """A link's visual mesh as its URDF gives it: the file (absolute), its pose in the link frame, scale, colour."""
+
+    link: str
+    mesh: str
+    xyz: tuple
+    rpy: tuple
+    scale: tuple
+    rgba: tuple | None
+
+
+@lru_cache(maxsize=None)
+def visuals(robot: str) -> tuple[Visual, ...]:
+    """Every mesh visual of the robot's URDF (``package://`` resolved against the installed share folder)."""
+    path = urdf_path(robot)
+    root = ET.parse(path).getroot()
+    share = str(path).split("example-robot-data/")[0]
+    colours = {m.get("name"): m.find("color").get("rgba") for m in root.findall("material")
+               if m.find("color") is not None}
+    out = []
+    for link in root.findall("link"):
+        for v in link.findall("visual"):
+            mesh = v.find("geometry/mesh")
+            if mesh is None:
+                continue
+            f = mesh.get("filename")
+            f = share + f[len("package://"):] if f.startswith("package://") else str(path.parent / f)
+            o = v.find("origin")
+            xyz = tuple(float(x) for x in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split())
+            rpy = tuple(float(x) for x in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split())
+            sc = tuple(float(x) for x in mesh.get("scale", "1 1 1").split())
+            mat = v.find("material")
+            rgba = None
+            if mat is not None:
+                c = mat.find("color")
+                txt = c.get("rgba") if c is not None else colours.get(mat.get("name"))
+                rgba = tuple(float(x) for x in txt.split()) if txt else None
+            out.append(Visual(link.get("name"), f, xyz, rpy, sc, rgba))
+    return tuple(out)
+
+
+def visual_links(robot: str) -> tuple[str, ...]:
+    return tuple(dict.fromkeys(v.link for v in visuals(robot)))

@@ -163,12 +163,63 @@ Source = Annotated[Union[LasaSource, KinectCsvSource, NtuSkeletonSource, BaxterC
 SKELETON_FORMATS = ("kinect_csv", "ntu_skeleton")
 
 
-class Plane(_Model):
-    """Where a 2-D drawing lies in the robot's base frame: origin (m) of the drawing's (0, 0), x and y
-    of the drawing along the base's x and y, scaled by ``scale``."""
+Vec3 = tuple[float, float, float]
 
-    origin: tuple[float, float, float]
-    scale: float = Field(1.0, gt=0)
+
+class Plane(_Model):
+    """A sheet the robot draws on, in the robot's base frame (m): its centre ``origin``, its ``normal`` (pointing
+    away from the sheet, towards the pen), the drawing's x along ``x_axis`` (made orthogonal to the normal; the
+    drawing's y is normal x x_axis) and the sheet's ``size`` (width along x, height along y; default A4
+    landscape). The drawing's bounding box (of its reproduction) is centred on ``origin``, scaled by ``scale``,
+    or by the largest factor that fits the sheet less ``margin`` (``scale = "fit"``)."""
+
+    origin: Vec3
+    normal: Vec3 = (0.0, 0.0, 1.0)
+    x_axis: Vec3 = (1.0, 0.0, 0.0)
+    size: tuple[float, float] = Field((0.297, 0.210), description="the sheet's width and height (m)")
+    scale: Union[Literal["fit"], Annotated[float, Field(gt=0, le=1000)]] = 1.0
+    margin: float = Field(0.01, ge=0, description="kept free at the sheet's edges with scale = \"fit\" (m)")
+
+    @model_validator(mode="after")
+    def _axes(self):
+        import math
+
+        n = math.sqrt(sum(v * v for v in self.normal))
+        if n < 1e-9:
+            raise ValueError("normal must not be the zero vector")
+        dot = sum(a * b for a, b in zip(self.normal, self.x_axis)) / n
+        rest = sum(v * v for v in self.x_axis) - dot * dot
+        if rest < 1e-12:
+            raise ValueError("x_axis must not be parallel to normal (it gives the drawing's x on the sheet)")
+        if min(self.size) <= 0:
+            raise ValueError(f"the sheet's size must be positive, found {list(self.size)}")
+        if self.scale == "fit" and 2 * self.margin >= min(self.size):
+            raise ValueError(f"margin {self.margin} m leaves nothing of a {list(self.size)} m sheet")
+        return self
+
+
+class Body(_Model):
+    """A collision body in the robot's world (base frame, m): a box (``size``: full edge lengths) or a sphere
+    (``radius``), centred at ``center``. ``obstacle = true`` bodies are the ones the arm must clear by
+    ``params.playback.clearance``; any contact with any body fails the playback."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_\-]+$")
+    kind: Literal["box", "sphere"]
+    center: Vec3
+    size: Optional[Vec3] = None
+    radius: Optional[float] = Field(None, gt=0)
+    obstacle: Bool = True
+
+    @model_validator(mode="after")
+    def _shape(self):
+        if self.kind == "box":
+            if self.size is None or self.radius is not None:
+                raise ValueError("a box needs size (three edge lengths) and no radius")
+            if min(self.size) <= 0:
+                raise ValueError(f"a box's edge lengths must be positive, found {list(self.size)}")
+        elif self.radius is None or self.size is not None:
+            raise ValueError("a sphere needs radius and no size")
+        return self
 
 
 class Obstacle(_Model):
@@ -211,9 +262,23 @@ class Scenario(_Model):
     start: Optional[tuple[float, ...]] = None
     goal: Optional[tuple[float, ...]] = None
     offset: Optional[tuple[float, ...]] = None
-    scale: Optional[float] = Field(None, gt=0)
+    scale: Optional[float] = Field(None, gt=0, le=100)
     time_scale: Optional[float] = Field(None, gt=0, le=100)
     obstacle: Optional[Obstacle] = None
+    widen: tuple[str, ...] = Field((), description="channels whose movement amplitude is scaled (their DMP "
+                                   "forcing term), start and goal kept")
+    amplitude: Optional[float] = Field(None, gt=0, le=10, description="the factor for the widen channels; "
+                                       "omitted: playback finds the smallest that clears every obstacle body")
+    plane: Optional[Plane] = Field(None, description="draw on this sheet instead of the dataset's [plane]")
+    bodies: tuple[Body, ...] = Field((), description="collision bodies of this scenario, beside the dataset's")
+
+    @model_validator(mode="after")
+    def _widen(self):
+        if self.amplitude is not None and not self.widen:
+            raise ValueError("amplitude scales the widen channels: name them (widen = [...])")
+        if len(set(self.widen)) != len(self.widen):
+            raise ValueError(f"widen names a channel twice: {list(self.widen)}")
+        return self
 
 
 class IngestParams(_Model):
@@ -368,6 +433,35 @@ class DmpParams(_Model):
                                  "inflated obstacle")
 
 
+class PlaybackParams(_Model):
+    """Playback in PyBullet (``stages.playback``): what is simulated and the checks of every verdict."""
+
+    time_step: float = Field(1.0 / 240.0, ge=1e-4, le=0.02, description="simulation step (s), fixed")
+    pen_length: float = Field(0.10, ge=0, le=0.5, description="the pen on the iiwa's flange (m), along its z")
+    rated: Literal["iiwa7_r800", "iiwa14_r820", "urdf"] = Field(
+        "iiwa7_r800", description="whose axis speeds the joint speeds are checked against: KUKA's iiwa 7 R800 "
+        "or iiwa 14 R820 data sheet, or the URDF's velocity limits (Baxter: always the URDF)")
+    speed_factor: float = Field(1.0, gt=0, le=2, description="the joint speed allowed, as a fraction of rated")
+    clearance: float = Field(0.02, ge=0, le=1, description="least distance (m) every link of the arm keeps "
+                             "from each obstacle body along the whole movement")
+    contact_tolerance: float = Field(0.001, gt=0, le=0.1, description="Cartesian: the pen tip within this "
+                                     "(m) of the sheet while drawing")
+    tracking_tolerance: float = Field(0.001, gt=0, le=1, description="RMSE (m) of the pen tip (end effector) "
+                                      "against its target after warm_up")
+    warm_up: float = Field(0.2, ge=0, le=10, description="seconds at the start left out of the tracking RMSE")
+    ik_tolerance: float = Field(0.001, gt=0, le=0.1, description="a target the IK cannot bring the pen tip "
+                                "within this (m) of is out of reach")
+    max_amplitude: float = Field(4.0, gt=1, le=10, description="the largest factor the widening search tries")
+    gravity_compensation: Bool = Field(True, description="the robot's controller cancels gravity (Baxter's and "
+                                       "the iiwa's both do): simulated as gravity off, so the motors' effort "
+                                       "limits bound only the torque that moves the arm")
+    gains: tuple[float, float] = Field((0.3, 1.0), description="position and velocity gains of PyBullet's "
+                                       "position control")
+    park: dict[str, float] = Field(default_factory=dict, description="joints held still (rad) that no "
+                                   "channel drives (Baxter: the other arm and the head; default: untucked)")
+    record_rate_hz: float = Field(50.0, gt=0, le=1000, description="frames per second in playback.rrd")
+
+
 class Params(_Model):
     """One section per stage: ``[params.<stage>]``."""
 
@@ -377,6 +471,7 @@ class Params(_Model):
     bic_select: BicSelectParams = BicSelectParams()
     gmm_gmr: GmmGmrParams = GmmGmrParams()
     dmp: DmpParams = DmpParams()
+    playback: PlaybackParams = PlaybackParams()
 
 
 class DatasetConfig(_Model):
@@ -389,6 +484,8 @@ class DatasetConfig(_Model):
     channels: tuple[str, ...] = ()
     source: Source
     plane: Optional[Plane] = None
+    bodies: tuple[Body, ...] = Field((), description="collision bodies of every scenario: tables, "
+                                     "boards, obstacles (robot base frame, m)")
     params: Params = Params()
     scenarios: tuple[Scenario, ...] = ()
 
@@ -416,6 +513,25 @@ class DatasetConfig(_Model):
             for k in sorted(set(self.source.units) - set(self.channels)):
                 out.append((("source", "units", k), f"'{k}' is not one of the channels {list(self.channels)} "
                             f"(names are case-sensitive)"))
+        if self.space == "cartesian" and self.robot == "kuka_iiwa" and self.scenarios and self.plane is None \
+                and not all(sc.plane for sc in self.scenarios):
+            out.append((("plane",), "a Cartesian iiwa dataset is drawn on a sheet: give [plane] (origin, normal, "
+                        "scale) or a plane in every scenario"))
+        if self.space != "cartesian" and (self.plane or any(sc.plane for sc in self.scenarios)):
+            out.append((("plane",), "a plane places a Cartesian drawing; this dataset is in joint space"))
+        body_names = [b.name for b in self.bodies]
+        for i, n in enumerate(body_names):
+            if body_names.index(n) != i:
+                out.append((("bodies", i, "name"), f"body name {n!r} is used twice"))
+        for i, sc in enumerate(self.scenarios):
+            for j, b in enumerate(sc.bodies):
+                if b.name in body_names or [c.name for c in sc.bodies].index(b.name) != j:
+                    out.append((("scenarios", i, "bodies", j, "name"), f"body name {b.name!r} is used twice"))
+            if self.channels:
+                for c in sc.widen:
+                    if c not in self.channels:
+                        out.append((("scenarios", i, "widen"), f"{c!r} is not one of the channels "
+                                    f"{list(self.channels)}"))
         cart = [c for c in self.channels if c.rsplit(".", 1)[-1] in ("x", "y", "z")]
         n_cart = len(cart) if self.channels else (2 if fmt == "lasa" else None)
         for i, sc in enumerate(self.scenarios):

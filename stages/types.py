@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -228,7 +229,11 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class Rollout:
-    """A DMP rollout at the control rate: time (n,), positions, velocities, accelerations (n, C)."""
+    """A DMP rollout at the control rate: time (n,), positions, velocities, accelerations (n, C).
+
+    A scenario that widens channels (``widen``) also carries ``direction`` = (dx, dv, da) (n, C): what one
+    more unit of amplitude adds (the DMP is linear in its forcing term, so x + (c - 1) dx is exactly the
+    rollout at factor ``amplitude`` + c - 1); ``amplitude`` None means playback chooses the factor."""
 
     name: str
     time: np.ndarray
@@ -238,9 +243,22 @@ class Rollout:
     least_distance: float
     x0: np.ndarray
     goal: np.ndarray
+    widen: tuple[str, ...] = ()
+    amplitude: float | None = None
+    direction: tuple | None = None
 
     def renamed(self, name: str) -> "Rollout":
-        return Rollout(name, self.time, self.x, self.v, self.a, self.least_distance, self.x0, self.goal)
+        return dataclasses.replace(self, name=name)
+
+    def widened(self, c: float) -> "Rollout":
+        """The rollout with ``c - 1`` more units of amplitude on the widen channels (c = 1: itself)."""
+        if self.direction is None or c == 1.0:
+            return self
+        dx, dv, da = self.direction
+        k = c - 1.0
+        base = 1.0 if self.amplitude is None else self.amplitude
+        return dataclasses.replace(self, x=self.x + k * dx, v=self.v + k * dv, a=self.a + k * da,
+                                   amplitude=base + k)
 
 
 @dataclass(frozen=True)
@@ -257,9 +275,13 @@ class DmpResult:
         for k, r in enumerate(self.rollouts):
             for f in ("time", "x", "v", "a", "x0", "goal"):
                 arrays[f"r{k}_{f}"] = getattr(r, f)
+            if r.direction is not None:
+                for f, v in zip(("dx", "dv", "da"), r.direction):
+                    arrays[f"r{k}_{f}"] = v
         meta = {"channels": list(self.channels), "units": list(self.units), "encoding": self.encoding,
                 "rollouts": [{"name": r.name, "least_distance": r.least_distance if np.isfinite(r.least_distance)
-                              else None} for r in self.rollouts]}
+                              else None, "widen": list(r.widen), "amplitude": r.amplitude,
+                              "direction": r.direction is not None} for r in self.rollouts]}
         return arrays, meta
 
     @classmethod
@@ -267,8 +289,10 @@ class DmpResult:
         rs = []
         for k, m in enumerate(meta["rollouts"]):
             ld = np.inf if m["least_distance"] is None else m["least_distance"]
+            d = tuple(arrays[f"r{k}_{f}"] for f in ("dx", "dv", "da")) if m.get("direction") else None
             rs.append(Rollout(m["name"], *(arrays[f"r{k}_{f}"] for f in ("time", "x", "v", "a")), ld,
-                              arrays[f"r{k}_x0"], arrays[f"r{k}_goal"]))
+                              arrays[f"r{k}_x0"], arrays[f"r{k}_goal"], tuple(m.get("widen", ())),
+                              m.get("amplitude"), d))
         return cls(tuple(meta["channels"]), tuple(meta["units"]), meta["encoding"], tuple(rs))
 
 
@@ -302,3 +326,33 @@ class ArmAngles:
     def from_store(cls, arrays, meta):
         per = tuple({key: arrays[f"d{k}_{key}"] for key in keys} for k, keys in enumerate(meta["keys"]))
         return cls(meta["applied"], meta["side"], meta["method"], tuple(meta["names"]), tuple(meta["joints"]), per)
+
+
+@dataclass(frozen=True)
+class PlaybackResult:
+    """What ``playback`` simulated, per scenario: ``arrays[k]`` (time, q_target, q, tip, tip_target, check_time,
+    clearance, frames_time and one ``frame:<link>`` (f, 7) world pose per drawn link) and ``info[k]`` (name,
+    expect, verdict, checks, figures, joints, bodies, placement)."""
+
+    robot: str
+    arrays: tuple[dict, ...]
+    info: tuple[dict, ...]
+
+    def verdicts(self) -> list[dict]:
+        """One per scenario, as the runner puts them in report.json."""
+        out = []
+        for d in self.info:
+            v = d["verdict"]
+            out.append({"scenario": d["name"], "expect": d["expect"], "outcome": v["outcome"],
+                        "met": v["outcome"] == d["expect"], "reason": v["reason"],
+                        "failed_check": v["failed_check"], "figures": d["figures"]})
+        return out
+
+    def to_store(self):
+        arrays = {f"s{k}|{key}": v for k, a in enumerate(self.arrays) for key, v in a.items()}
+        return arrays, {"robot": self.robot, "info": list(self.info), "keys": [sorted(a) for a in self.arrays]}
+
+    @classmethod
+    def from_store(cls, arrays, meta):
+        per = tuple({key: arrays[f"s{k}|{key}"] for key in keys} for k, keys in enumerate(meta["keys"]))
+        return cls(meta["robot"], per, tuple(meta["info"]))

@@ -36,9 +36,9 @@ def test_lasa_sine_in_metres(tmp_path):
     assert demos.kind == "cartesian" and demos.channels == ("x", "y") and demos.units == ("m", "m")
     assert len(demos.demos) == 7 and all(d.n_samples == 1000 for d in demos.demos)
     for d in demos.demos:
-        # LASA drawings end at the origin and span some tens of centimetres (cm -> m).
+        # LASA drawings end at the origin and span a few centimetres (mm -> m).
         np.testing.assert_allclose(d.values[-1], 0.0, atol=1e-3)
-        assert 0.05 < np.ptp(d.values, axis=0).max() < 0.6
+        assert 0.005 < np.ptp(d.values, axis=0).max() < 0.06
 
 
 def test_kinect_v2_captures(tmp_path):

@@ -45,11 +45,12 @@ def min_jerk(s: np.ndarray) -> np.ndarray:
 
 
 def arm_motion(s: np.ndarray, lift: float, reach: float) -> np.ndarray:
-    """The seven angles along the phase s in [0, 1]: the hand sweeps from the left across the front
-    (theta1 from 0.35 to 1.75 rad), rises over the obstacle (shoulder elevation and elbow) and comes down."""
+    """The seven angles along the phase s in [0, 1]: the hand sweeps from the left to the front
+    (theta1 from 0.35 to 0.85 rad), rises over the obstacle (shoulder elevation and elbow) and comes down.
+    (An earlier sweep to 1.75 rad, across the body, drove Baxter's left elbow into its torso: playback found it.)"""
     bump = np.sin(np.pi * s) ** 2
     return np.stack([
-        0.35 + 1.40 * s,                       # theta1: azimuth, left -> front-right
+        0.35 + 0.50 * s,                       # theta1: azimuth, left -> front
         -0.75 + lift * bump,                   # theta2: elevation, lifted over the obstacle
         0.40 + 0.30 * s,                       # theta3: upper-arm twist
         1.30 - reach * bump,                   # theta4: elbow opens while reaching over

@@ -5,6 +5,8 @@ scale, obstacles). The maths is in ``kernels.dmp``."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from contract.errors import ConfigError
@@ -78,8 +80,9 @@ class Primitive:
         f, _, _ = gmr(w, mu, cov, np.asarray(s)[:, None], [0], list(range(1, mu.shape[1])))
         return f
 
-    def generate(self, *, x0=None, g=None, tau=None, scale=1.0, obstacles=(), clearance=0.0):
-        """Roll out at the control rate; returns a ``Rollout``."""
+    def generate(self, *, x0=None, g=None, tau=None, scale=1.0, obstacles=(), clearance=0.0, amplitude=None):
+        """Roll out at the control rate; returns a ``Rollout``. ``amplitude`` (C,) multiplies each channel's
+        forcing term (start and goal stay: the movement's excursion between them grows or shrinks)."""
         p = self.p
         x0 = self.x0 if x0 is None else np.asarray(x0, float)
         g = self.g if g is None else np.asarray(g, float)
@@ -87,7 +90,10 @@ class Primitive:
         dt = 1.0 / p.control_rate_hz
         n_out = int(round(tau * (1.0 + p.settle) / dt)) + 1
         s = np.exp(-p.alpha * (np.arange(n_out) * dt) / tau)
-        F = np.ascontiguousarray(self.forcing(s) * scale)
+        F = self.forcing(s) * scale
+        if amplitude is not None:
+            F = F * np.asarray(amplitude, dtype=float)[None, :]
+        F = np.ascontiguousarray(F)
         C = len(x0)
         kinds = np.array([0 if o[0] in ("point", "sphere") else 1 for o in obstacles], dtype=np.int64)
         centres = np.zeros((len(obstacles), 3))
@@ -132,8 +138,23 @@ def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params
         o = sc.obstacle  # the schema checked its shape: a box has a size, a sphere a radius
         size = (o.radius or 0.0,) if o.kind in ("point", "sphere") else tuple(0.5 * np.asarray(o.size))
         obstacles.append((o.kind, tuple(o.center), size))
-    r = prim.generate(x0=x0, g=g, tau=tau, scale=scale, obstacles=obstacles, clearance=params.clearance)
-    return r
+    if not sc.widen:
+        return prim.generate(x0=x0, g=g, tau=tau, scale=scale, obstacles=obstacles, clearance=params.clearance)
+    missing = [c for c in sc.widen if c not in channels]
+    if missing:
+        raise ConfigError(f"dataset key 'scenarios.{sc.name}.widen': {missing} not among the channels "
+                          f"{list(channels)}", key=where + ("widen",))
+    if obstacles:
+        raise ConfigError(f"dataset key 'scenarios.{sc.name}': widen with an obstacle is not supported (the "
+                          f"steering term is not linear in the amplitude)", key=where + ("widen",))
+    amp = np.ones(C)
+    idx = [list(channels).index(c) for c in sc.widen]
+    amp[idx] = sc.amplitude or 1.0
+    r = prim.generate(x0=x0, g=g, tau=tau, scale=scale, amplitude=amp)
+    amp[idx] += 1.0
+    r2 = prim.generate(x0=x0, g=g, tau=tau, scale=scale, amplitude=amp)
+    return dataclasses.replace(r, widen=tuple(sc.widen), amplitude=sc.amplitude,
+                               direction=(r2.x - r.x, r2.v - r.v, r2.a - r.a))
 
 
 def run(synthesis: Trajectory, alignment: Alignment, *, params: DmpParams, scenarios: tuple, space: str,
