@@ -1,8 +1,8 @@
 """The ``lfd`` command line. Heavy imports (numpy, rerun, the stages) happen inside the commands, so
 ``lfd --help`` answers at once.
 
-Exit codes: 0 done and every scenario met its ``expect``; 2 bad input or configuration; 3 done but a
-scenario missed its ``expect``; 1 anything else.
+Exit codes: 0 done and every scenario checked and met its ``expect``; 2 bad input or configuration; 3 done but a
+scenario missed its ``expect`` or was not checked (a full run; with --only a warning); 1 anything else.
 """
 
 from __future__ import annotations
@@ -83,7 +83,11 @@ def run(
                 print(f"warning: {dataset}: {len(unjudged)} scenario(s) not checked "
                       f"({unjudged[0]['verdict']['outcome']}): {', '.join(s['name'] for s in unjudged)}",
                       file=sys.stderr)
-            missed = [s["name"] for s in r.report["scenarios"] if s["verdict"]["met"] is False]
+                missed_any = missed_any or only is None  # a full run that leaves one unchecked is not a success
+            judged = [s for s in r.report["scenarios"] if s["verdict"]["met"] is not None]
+            if judged:
+                print(_verdict_table(judged), file=sys.stderr)
+            missed = [s["name"] for s in judged if s["verdict"]["met"] is False]
             if missed:
                 print(f"{dataset}: scenarios that missed their expect: {', '.join(missed)}", file=sys.stderr)
                 missed_any = True
@@ -91,6 +95,17 @@ def run(
             raise typer.Exit(EXIT_EXPECT_MISSED)
 
     _guard(go)
+
+
+def _verdict_table(scenarios: list[dict]) -> str:
+    """scenario | expected | got | reason, one line each (the reason cut to fit a terminal)."""
+    w = max(8, *(len(s["name"]) for s in scenarios))
+    lines = [f"{'scenario':<{w}}  expected  got       reason"]
+    for s in scenarios:
+        v = s["verdict"]
+        mark = "" if v["met"] else "  <- MISSED"
+        lines.append(f"{s['name']:<{w}}  {s['expect']:<8}  {v['outcome']:<8}  {v['reason'][:110]}{mark}")
+    return "\n".join(lines)
 
 
 @app.command()

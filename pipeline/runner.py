@@ -411,8 +411,10 @@ class Runner:
                        for st in states],
             "warnings": warnings,
             "scenarios": scenarios,
-            # True: every scenario judged and met; False: one missed; None: some were not judged.
-            "all_met": False if False in met else (None if None in met else True),
+            # True only when every scenario was judged and met its expect: one missed or not judged is False
+            # (``unjudged`` counts the latter).
+            "all_met": all(m is True for m in met),
+            "unjudged": sum(m is None for m in met),
         }
         self.out_dir.mkdir(parents=True, exist_ok=True)
         _write_json_atomic(self.out_dir / "report.json", report)
