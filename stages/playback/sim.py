@@ -163,16 +163,21 @@ class World:
         out = np.zeros((len(targets), len(self.joints)))
         err = np.zeros(len(targets))
         ee = self.link_index[link]
+        orn = list(orientation)
         for k, x in enumerate(targets):
             goal = list(x - offset)
-            for _ in range(4):  # a few Newton restarts from the last solution: PyBullet stops early otherwise
-                q = c.calculateInverseKinematics(r, ee, goal, list(orientation), lowerLimits=lo, upperLimits=hi,
-                                                 jointRanges=ranges, restPoses=list(rest), maxNumIterations=100,
-                                                 residualThreshold=1e-7)
+            for attempt in range(6):
+                if k == 0 and attempt == 0:  # the first point: null space pulled towards the rest pose
+                    q = c.calculateInverseKinematics(r, ee, goal, orn, lowerLimits=lo, upperLimits=hi,
+                                                     jointRanges=ranges, restPoses=list(rest),
+                                                     maxNumIterations=200, residualThreshold=1e-6)
+                else:  # then plain damped least squares from the last solution: continuous, and exact
+                    q = c.calculateInverseKinematics(r, ee, goal, orn, maxNumIterations=50,
+                                                     residualThreshold=1e-7)
                 q = np.clip(np.asarray(q[:len(self.joints)]), lo, hi)
                 self.set_q(q)
                 e = float(np.linalg.norm(self.tip(link, tool) - x))
-                if e < 2e-5:
+                if e < 1e-5:
                     break
             out[k], err[k] = q, e
         return out, err

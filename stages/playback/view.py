@@ -1,5 +1,123 @@
-"""Recording of ``playback`` (placeholder replaced below)."""
+"""The playback recording: per scenario (one tab each) the robot with its meshes moving in its world (sheet,
+table, obstacles), the target path against the path the pen tip drew, tracking error and clearance over time,
+each joint's speed against its limit, the failing instant marked, and the verdict in words."""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from stages import robots
+from stages.playback.meshes import asset
+from stages.playback.scene import quaternion
+from stages.types import PlaybackResult
+from stages.viewkit import palette
+
+GOOD, BAD = (60, 180, 75), (230, 50, 50)
 
 
-def record(rec, *, outputs, inputs, params, **_):
-    return None
+def _rpy_quat(rpy):
+    return quaternion(robots._rpy_matrix(*rpy))
+
+
+def _robot(rec, root, robot, arrays):
+    """Static meshes under ``root/<link>/visual_k`` (their URDF origin), the link frames posed per frame."""
+    times = rr.TimeColumn("time", duration=arrays["frames_time"])
+    for k, v in enumerate(robots.visuals(robot)):
+        key = f"frame:{v.link}"
+        if key not in arrays:
+            continue
+        data, media = asset(v.mesh)
+        path = f"{root}/{v.link}/visual_{k}"
+        rec.log(path, rr.Transform3D(translation=v.xyz, quaternion=rr.Quaternion(xyzw=_rpy_quat(v.rpy)),
+                                     scale=v.scale), static=True)
+        color = None if v.rgba is None else [int(255 * c) for c in v.rgba]
+        rec.log(path, rr.Asset3D(contents=data, media_type=media,
+                                 albedo_factor=color if media != "model/gltf-binary" else None), static=True)
+    for link in dict.fromkeys(v.link for v in robots.visuals(robot)):
+        f = arrays.get(f"frame:{link}")
+        if f is None:
+            continue
+        rec.send_columns(f"{root}/{link}", indexes=[times],
+                         columns=rr.Transform3D.columns(translation=f[:, :3], quaternion=f[:, 3:7]))
+
+
+def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
+    res: PlaybackResult = outputs["playback"]
+    tabs = []
+    for k, (a, d) in enumerate(zip(res.arrays, res.info)):
+        name = d["name"]
+        root = f"/scenarios/{name}"
+        v = d["verdict"]
+        met = v["outcome"] == d["expect"]
+        rec.log(f"{root}/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _robot(rec, f"{root}/world/robot", res.robot, a)
+        for b in d["bodies"]:
+            color = (255, 80, 80, 140) if b["obstacle"] else (200, 190, 160, 200)
+            if b["kind"] == "box":
+                rec.log(f"{root}/world/bodies/{b['name']}", rr.Boxes3D(
+                    centers=[b["center"]], sizes=[b["size"]], quaternions=[rr.Quaternion(xyzw=b["orientation"])],
+                    colors=[color], fill_mode="solid", labels=[b["name"]], show_labels=False), static=True)
+            else:
+                rec.log(f"{root}/world/bodies/{b['name']}", rr.Ellipsoids3D(
+                    centers=[b["center"]], half_sizes=[[b["size"][0]] * 3], colors=[color], fill_mode="solid"),
+                    static=True)
+        times = rr.TimeColumn("time", duration=a["time"])
+        rec.log(f"{root}/world/target_path", rr.LineStrips3D([a["tip_target"]], radii=0.0015,
+                                                             colors=[(120, 120, 255)]), static=True)
+        rec.log(f"{root}/world/drawn_path", rr.LineStrips3D([a["tip"]], radii=0.001, colors=[(20, 20, 20)]),
+                static=True)
+        rec.send_columns(f"{root}/world/tip", indexes=[times],
+                         columns=rr.Points3D.columns(positions=a["tip"], radii=[0.006] * len(a["time"])))
+        err = np.linalg.norm(a["tip"] - a["tip_target"], axis=1) * 1e3
+        rec.log(f"{root}/plots/tracking", rr.SeriesLines(names="pen tip / end effector error [mm]",
+                                                         colors=[(31, 119, 180)]), static=True)
+        rec.send_columns(f"{root}/plots/tracking", indexes=[times], columns=rr.Scalars.columns(scalars=err))
+        ct = rr.TimeColumn("time", duration=a["check_time"])
+        for b, ob in enumerate(d["obstacles"]):
+            path = f"{root}/plots/clearance/{ob}"
+            rec.log(path, rr.SeriesLines(names=f"clearance to {ob} [cm]", colors=[palette(b)]), static=True)
+            c = np.where(a["clearance"][:, b] < 0, np.nan, a["clearance"][:, b]) * 100
+            rec.send_columns(path, indexes=[ct], columns=rr.Scalars.columns(scalars=c))
+        if d["obstacles"]:
+            req = d["figures"].get("widening", {}).get("target_m")
+            rec.log(f"{root}/plots/clearance/required", rr.SeriesLines(names="required [cm]", colors=[BAD]),
+                    static=True)
+            rec.send_columns(f"{root}/plots/clearance/required", indexes=[ct], columns=rr.Scalars.columns(
+                scalars=np.full(len(a["check_time"]), 100 * (req - 0.002 if req else 0.02))))
+        cmd_t = rr.TimeColumn("time", duration=a["t_cmd"])
+        for j, joint in enumerate(d["joints"]):
+            limit = d["rated_speed"].get(joint)
+            if not limit:
+                continue
+            path = f"{root}/plots/speed/{joint}"
+            rec.log(path, rr.SeriesLines(names=f"{joint} |speed| / limit", colors=[palette(j)]), static=True)
+            rec.send_columns(path, indexes=[cmd_t], columns=rr.Scalars.columns(
+                scalars=np.abs(a["qd_cmd"][:, j]) / limit))
+        rec.log(f"{root}/plots/speed/limit", rr.SeriesLines(names="limit", colors=[BAD]), static=True)
+        rec.send_columns(f"{root}/plots/speed/limit", indexes=[cmd_t],
+                         columns=rr.Scalars.columns(scalars=np.ones(len(a["t_cmd"]))))
+        if v["outcome"] == "failure" and v.get("when") is not None:
+            i = int(np.clip(np.searchsorted(a["time"], v["when"]), 0, len(a["time"]) - 1))
+            rec.log(f"{root}/world/failed_here", rr.Points3D([a["tip"][i]], radii=0.015, colors=[BAD],
+                                                              labels=[v["reason"][:80]]), static=True)
+            rec.set_time("time", duration=float(v["when"]))
+            rec.log(f"{root}/log", rr.TextLog(v["reason"], level=rr.TextLogLevel.WARN))
+        lines = [f"# {name}: {v['outcome']} (expected {d['expect']}) - {'met' if met else 'MISSED'}",
+                 d["description"], "", f"**{v['reason']}**", "", "| check | result |", "|---|---|"]
+        lines += [f"| {c['check']} | {'pass' if c['passed'] else 'FAIL'}: {c['message']} |" for c in d["checks"]]
+        if "widening" in d["figures"]:
+            w = d["figures"]["widening"]
+            lines += ["", f"Widening: amplitude x{w['amplitude']:.3f} ("
+                      + ", ".join(f"{j} +{r:.3f} rad" for j, r in w["widening_rad"].items()) + ")"]
+        rec.log(f"{root}/verdict", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN), static=True)
+        plots = [rrb.TimeSeriesView(origin=f"{root}/plots/tracking", name="tracking error [mm]")]
+        if d["obstacles"]:
+            plots.append(rrb.TimeSeriesView(origin=f"{root}/plots/clearance", name="clearance [cm]"))
+        plots.append(rrb.TimeSeriesView(origin=f"{root}/plots/speed", name="joint speed / rated"))
+        tabs.append(rrb.Horizontal(
+            rrb.Spatial3DView(origin=f"{root}/world", name=f"{name}: robot, target (blue) and drawn path"),
+            rrb.Vertical(rrb.TextDocumentView(origin=f"{root}/verdict", name="verdict"), *plots),
+            column_shares=[3, 2], name=f"{name} ({'ok' if met else 'MISSED'})"))
+    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=True)
