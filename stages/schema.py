@@ -513,10 +513,6 @@ class DatasetConfig(_Model):
             for k in sorted(set(self.source.units) - set(self.channels)):
                 out.append((("source", "units", k), f"'{k}' is not one of the channels {list(self.channels)} "
                             f"(names are case-sensitive)"))
-        if self.space == "cartesian" and self.robot == "kuka_iiwa" and self.scenarios and self.plane is None \
-                and not all(sc.plane for sc in self.scenarios):
-            out.append((("plane",), "a Cartesian iiwa dataset is drawn on a sheet: give [plane] (origin, normal, "
-                        "scale) or a plane in every scenario"))
         if self.space != "cartesian" and (self.plane or any(sc.plane for sc in self.scenarios)):
             out.append((("plane",), "a plane places a Cartesian drawing; this dataset is in joint space"))
         body_names = [b.name for b in self.bodies]

@@ -98,7 +98,7 @@ CASES = {
     "unknown params key": ('robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "lasa"\nshape = "Sine"\n[params.ingest]\ntrim = true\n', {},
                            r"dataset\.toml:7: key 'params\.ingest\.trim': unknown key 'trim' \(allowed here: dedup, gap_factor, min_samples, still_tolerance, trim_still\)"),
     "unknown stage section": ('robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "lasa"\nshape = "Sine"\n[params.fly]\nx = 1\n', {},
-                              r"dataset\.toml:6: key 'params\.fly': unknown key 'fly' \(allowed here: bic_select, dmp, dtw_align, gmm_gmr, ingest, joint_angles\)"),
+                              r"dataset\.toml:6: key 'params\.fly': unknown key 'fly' \(allowed here: bic_select, dmp, dtw_align, gmm_gmr, ingest, joint_angles, playback\)"),
     "unknown scenario key": ('robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "lasa"\nshape = "Sine"\n'
                              '[[scenarios]]\nname = "a"\nexpect = "success"\n[[scenarios]]\nname = "b"\nexpect = "success"\nspeed = 2\n', {},
                              r"dataset\.toml:12: key 'scenarios\[1\]\.speed': unknown key 'speed'"),
@@ -158,7 +158,7 @@ def test_failed_rerun_keeps_the_good_cache_entry(tmp_path):
     assert code == 2 and "a.csv, line 3, column 3 (left_s1)" in err
     assert (out / "d" / "ingest" / "manifest.json").read_bytes() == manifest
     assert sorted(p.name for p in (out / "d").iterdir()) == ["bic_select", "dmp", "dtw_align", "gmm_gmr", "ingest", "joint_angles",
-                                                             "report.json"]
+                                                             "playback", "report.json"]
 
 
 def test_bad_input_through_the_console_script(tmp_path, run_lfd):

@@ -34,14 +34,21 @@ def test_main_job_twice_recomputes_nothing_and_status_says_why(tmp_path, run_lfd
     assert code == 0, err
     m1 = (out / "lasa_sine" / "ingest" / "manifest.json").read_bytes()
     code, _, err = run_lfd("run", "datasets/lasa_sine", "--out", out)
-    stages = ("ingest", "joint_angles", "dtw_align", "bic_select", "gmm_gmr", "dmp")
+    stages = ("ingest", "joint_angles", "dtw_align", "bic_select", "gmm_gmr", "dmp", "playback")
     assert code == 0 and all(f"cached {s}" in err for s in stages)
     assert "run " not in err
     assert (out / "lasa_sine" / "ingest" / "manifest.json").read_bytes() == m1
     code, stdout, _ = run_lfd("status", "datasets/lasa_sine", "--out", out)
     assert code == 0 and stdout.split() == [w for s in stages for w in (s, "cached")]
     report = json.loads((out / "lasa_sine" / "report.json").read_text())
-    assert [s["name"] for s in report["scenarios"]] == ["reproduce", "faster_5x", "new_goal", "obstacle"]
+    assert [s["name"] for s in report["scenarios"]] == ["reproduce", "new_goal", "vertical", "vertical_5x"]
+    # every scenario judged by playback and met (vertical_5x is expected to break A2's rated speed, and does)
+    assert report["all_met"] is True and report["unjudged"] == 0
+    got = {s["name"]: s["verdict"] for s in report["scenarios"]}
+    assert got["vertical_5x"]["outcome"] == "failure" and "lbr_iiwa_joint_2" in got["vertical_5x"]["reason"]
+    for name in ("reproduce", "vertical"):
+        f = got[name]["figures"]
+        assert f["tip_rmse_in_plane_m"] < 5e-4 and f["tip_max_normal_m"] < 1e-3
     assert report["stages"][0]["status"] == "cached"
 
 

@@ -14,7 +14,7 @@ def test_kuka_shake_whole_chain(tmp_path, run_lfd):
     code, _, err = run_lfd("run", TEST_DATASETS / "kuka_shake", "--out", out)
     assert code == 0, err
     ds = out / "kuka_shake"
-    stages = ["ingest", "joint_angles", "dtw_align", "bic_select", "gmm_gmr", "dmp"]
+    stages = ["ingest", "joint_angles", "dtw_align", "bic_select", "gmm_gmr", "dmp", "playback"]
     for s in stages:
         m = json.loads((ds / s / "manifest.json").read_text())
         assert m["stage"] == s and (ds / s / f"{s}.rrd").is_file()
@@ -34,7 +34,7 @@ def test_kuka_shake_whole_chain(tmp_path, run_lfd):
         x = z["r0_x"]
     assert x.shape[1] == 7 and np.isfinite(x).all()
     code, stdout, _ = run_lfd("status", TEST_DATASETS / "kuka_shake", "--out", out)
-    assert [ln.split()[1] for ln in stdout.splitlines()] == ["cached"] * 6
+    assert [ln.split()[1] for ln in stdout.splitlines()] == ["cached"] * 7
 
 
 def test_kinect_hand_path_whole_chain(tmp_path, run_lfd):

@@ -231,7 +231,8 @@ def test_report_takes_verdicts_from_the_declared_stage(proj):
     assert r.report["all_met"] is False
     r = Runner(_spec(), ds, out)
     r.run(only="a")
-    assert r.report["all_met"] is False and r.report["unjudged"] == 1 and "did not run" in r.report["scenarios"][0]["verdict"]["outcome"]
+    assert r.report["all_met"] is False and r.report["unjudged"] == 1
+    assert "did not run" in r.report["scenarios"][0]["verdict"]["outcome"]
     rep = json.loads((out / "ds" / "report.json").read_text())
     assert rep["stages"][0]["status"] == "cached" and rep["stages"][0]["computed_seconds"] > 0
 

@@ -27,11 +27,13 @@ from contract.errors import ConfigError
 from stages import robots
 from stages.playback import checks as ck
 from stages.playback.scene import Solid, placement, quaternion
-from stages.schema import PlaybackParams
+from stages.schema import PlaybackParams, Plane
 from stages.types import DmpResult, PlaybackResult
 
 #: The iiwa's rest pose for IK's null space: elbow up, wrist over the table (rad, A1..A7).
 IIWA_REST = (0.0, 0.6, 0.0, -1.5, 0.0, 1.0, 0.0)
+#: Where a Cartesian dataset without a [plane] is drawn: an A4 sheet on the table in front of the iiwa, filled.
+DEFAULT_SHEET = Plane(origin=(0.55, 0.0, 0.20), x_axis=(0.0, 1.0, 0.0), scale="fit")
 WIDEN_MARGIN = 0.002  # m added to the clearance the widening search aims at (tracking lags the command)
 TOUCH = 5e-4  # m: closer than this is a contact (PyBullet reports points within its contact margin, ~1 cm)
 
@@ -99,6 +101,12 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
 
     rollouts = {r.name: r for r in dmp.rollouts}
     reference = dmp.rollouts[0]
+    if not scenarios:
+        return {"playback": PlaybackResult(robot=robot, arrays=(), info=())}, {
+            "summary": {"scenarios": 0, "met": 0, "robot": robot}, "scenarios": {}, "warnings": []}
+    if space == "cartesian" and robot != "kuka_iiwa":
+        raise ConfigError("playback: Cartesian datasets are drawn by the KUKA iiwa; Baxter plays joint-space "
+                          "datasets (set robot = \"kuka_iiwa\", or space = \"joint\")", key=("robot",))
     joints, idx, skipped = _joints(robot, dmp.channels, space)
     limits = {j: robots.joint_limits(robot)[j] for j in joints}
     rated = robots.rated_speeds(robot, params.rated, joints)
@@ -109,9 +117,6 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
     warnings = []
     if skipped:
         warnings.append(f"channels not played (no joint of that name in {robot}'s URDF): {', '.join(skipped)}")
-    if space == "cartesian" and robot != "kuka_iiwa":
-        raise ConfigError("playback: Cartesian datasets are drawn by the KUKA iiwa; Baxter plays joint-space "
-                          "datasets", key=("robot",))
     arrays, info = [], []
     totals = {"ik_s": 0.0, "simulation_s": 0.0, "search_s": 0.0}
     for i, sc in track(ctx, list(enumerate(scenarios)), "playback", len(scenarios)):
@@ -122,6 +127,11 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
         place = None
         if space == "cartesian":
             pl = sc.plane or plane
+            if pl is None:
+                pl = DEFAULT_SHEET
+                note = "no [plane] in dataset.toml: drawn on the default sheet (horizontal A4, centre [0.55, 0, 0.20])"
+                if note not in warnings:
+                    warnings.append(note)
             place = placement(pl, reference.x)
             solids.append(place.sheet())
         world = sim.World(robot, time_step=params.time_step, bodies=solids, park=park, joints=joints,
