@@ -27,7 +27,7 @@ from contract.errors import ConfigError
 from stages import robots
 from stages.playback import checks as ck
 from stages.playback.scene import Solid, placement, quaternion
-from stages.schema import PlaybackParams, Plane
+from stages.schema import Plane, PlaybackParams
 from stages.types import DmpResult, PlaybackResult
 
 #: The iiwa's rest pose for IK's null space: elbow up, wrist over the table (rad, A1..A7).
