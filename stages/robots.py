@@ -173,20 +173,17 @@ def rated_speeds(robot: str, rated: str, joints) -> dict[str, float]:
     return {j: lim[j].velocity for j in joints if j in lim and lim[j].velocity}
 
 
-def tip_link(robot: str, joints) -> tuple[str, float]:
-    """The link whose frame is the end effector, and the tool's length along its z (filled in by playback)."""
+def tip_link(robot: str, joints) -> str:
+    """The link whose frame is the end effector: the iiwa's flange, or the driven Baxter arm's gripper."""
     if robot == "kuka_iiwa":
-        return "lbr_iiwa_link_7", 0.0
+        return "lbr_iiwa_link_7"
     side = "right" if any(j.startswith("right_") for j in joints) else "left"
-    return f"{side}_gripper", 0.0
+    return f"{side}_gripper"
 
 
 def arm_links(robot: str, joints) -> tuple[str, ...]:
     """The links checked for clearance and contacts: the driven arm's (Baxter) or every link (iiwa)."""
-    import xml.etree.ElementTree as ET2
-
-    root = ET2.parse(urdf_path(robot)).getroot()
-    names = [link.get("name") for link in root.iter("link")]
+    names = [link.get("name") for link in ET.parse(urdf_path(robot)).getroot().iter("link")]
     if robot == "kuka_iiwa":
         return tuple(n for n in names if n != "lbr_iiwa_link_0")
     side = "right" if any(j.startswith("right_") for j in joints) else "left"

@@ -146,4 +146,5 @@ def test_an_unchecked_scenario_is_not_success(tmp_path, run_lfd):
     folder = write_dataset(tmp_path / "d", LASA.replace("time_scale = 20.0\n", ""))
     code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "dmp")
     report = json.loads((tmp_path / "out" / "d" / "report.json").read_text())
+    assert code == 0  # --only: the user stopped early on purpose; the warning says what is unchecked
     assert report["all_met"] is False and report["unjudged"] == 2 and "not checked" in err

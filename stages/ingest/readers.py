@@ -16,6 +16,7 @@ import numpy as np
 
 from contract.errors import ConfigError, InputError
 from stages.ingest.tables import RawDemo, decode_text, numeric_table, split_csv
+from stages.robots import KUKA_JOINTS
 from stages.schema import Source
 from stages.types import KINECT_JOINTS
 from stages.units import TIME_UNITS, UNIT_TO_SI
@@ -23,7 +24,6 @@ from stages.units import TIME_UNITS, UNIT_TO_SI
 KINECT_TICK = 1e-7  # Kinect v2 timestamps count 100 ns ticks
 SKELETON_CHANNELS = tuple(f"{j}.{a}" for j in KINECT_JOINTS for a in "xyz")
 BAXTER_COLUMN = re.compile(r"^(left|right)_(s0|s1|e0|e1|w0|w1|w2|gripper)$")
-KUKA_JOINTS = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
 KUKA_LINE = re.compile(r"^\s*Time:\s*(\S+)\s+q values:\s*\[(.*)\]\s*$")
 
 

@@ -52,7 +52,7 @@ def _park(robot: str, joints, params: PlaybackParams) -> dict:
 #: it (against the other arm, the head, the pedestal and every body of the world they are).
 
 
-def _reference_pose(robot: str, joints, park: dict) -> dict:
+def _reference_pose(robot: str) -> dict:
     """A pose the real robot takes without touching itself: Baxter untucked, the iiwa at its IK rest pose."""
     if robot == "baxter":
         return {f"{side}_{k}": v for side, pose in robots.BAXTER_UNTUCKED.items() for k, v in pose.items()}
@@ -110,7 +110,7 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
     joints, idx, skipped = _joints(robot, dmp.channels, space)
     limits = {j: robots.joint_limits(robot)[j] for j in joints}
     rated = robots.rated_speeds(robot, params.rated, joints)
-    tip_link, _ = robots.tip_link(robot, joints)
+    tip_link = robots.tip_link(robot, joints)
     tool = params.pen_length if (robot == "kuka_iiwa" and space == "cartesian") else 0.0
     arm = robots.arm_links(robot, joints)
     park = _park(robot, joints, params)
@@ -137,7 +137,7 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
         world = sim.World(robot, time_step=params.time_step, bodies=solids, park=park, joints=joints,
                           gains=params.gains, gravity=not params.gravity_compensation)
         try:
-            ignored = world.ignore_overlaps(_reference_pose(robot, joints, park),
+            ignored = world.ignore_overlaps(_reference_pose(robot),
                                             same_arm=arm if robot == "baxter" else (),
                                             also=[(a, "torso") for a in arm] if robot == "baxter" else ())
             arm_ids = {world.link_index[n] for n in arm if n in world.link_index}
@@ -197,8 +197,8 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
             results.append(ck.pen_contact(t, place.in_plane(m.tip)[:, 2], params.contact_tolerance))
         v = ck.verdict(results)
         fig = _figures(t, err_vec, place, keep, m, Qv, Qa, joints, rated, ik_err)
-        fig["least_clearance_m"] = {n: (float(m.clearance[:, b].min()) if np.isfinite(m.clearance[:, b].min())
-                                        else None) for b, n in enumerate(obstacle_names)}
+        least = m.clearance.min(axis=0) if len(m.clearance) else np.zeros(0)
+        fig["least_clearance_m"] = {n: float(d) if np.isfinite(d) else None for n, d in zip(obstacle_names, least)}
         fig["contacts"] = len(body_hits)
         fig["self_collisions"] = len(self_hits)
         if search is not None:
@@ -206,13 +206,14 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
         if place is not None:
             fig["drawing_scale"] = place.scale
         arrays.append({"time": t, "q_target": m.q_target, "q": m.q, "tip": m.tip, "tip_target": m.tip_target,
-                       "check_time": m.check_time, "clearance": np.nan_to_num(m.clearance, posinf=-1.0),
+                       "check_time": m.check_time, "clearance": m.clearance,
                        "frames_time": m.frames_time, "t_cmd": tc, "q_cmd": Q, "qd_cmd": Qv,
                        **{f"frame:{n}": f for n, f in m.frames.items()}})
         info.append({"name": sc.name, "expect": sc.expect, "description": sc.description, "verdict": v,
                      "checks": results, "figures": fig, "joints": list(joints), "obstacles": obstacle_names,
                      "limits": {j: [limits[j].lower, limits[j].upper] for j in joints},
                      "rated_speed": {j: rated[j] for j in joints if j in rated},
+                     "required_clearance_m": params.clearance,
                      "bodies": [{"name": s.name, "kind": s.kind, "center": s.center.tolist(), "size": s.size.tolist(),
                                  "orientation": s.orientation.tolist(), "obstacle": s.obstacle} for s in solids],
                      "placement": None if place is None else {

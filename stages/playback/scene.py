@@ -1,4 +1,5 @@
-"""Where things are (numpy only): a drawing placed on a sheet, the sheet as a body, the pen's orientation.
+"""Where things are (numpy, scipy; no simulator): a drawing placed on a sheet, the sheet as a body, the
+pen's orientation.
 
 A 2-D drawing point (x, y) lands on the sheet at ``origin + scale ((x - cx) ex + (y - cy) ey)``: (cx, cy) the
 centre of the reproduction's bounding box, ex the plane's ``x_axis`` made orthogonal to its unit normal n,
@@ -9,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from stages.schema import Body, Plane
 
@@ -87,19 +89,5 @@ def placement(plane: Plane, reference_xy: np.ndarray) -> Placement:
 
 
 def quaternion(R: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) -> quaternion (x, y, z, w)."""
-    m = np.asarray(R, dtype=float)
-    tr = np.trace(m)
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
-        q[i] = 0.25 * s
-        q[j] = (m[j, i] + m[i, j]) / s
-        q[k] = (m[k, i] + m[i, k]) / s
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
+    """Rotation matrix (3, 3) -> quaternion (x, y, z, w), as PyBullet and Rerun take it."""
+    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()

@@ -64,7 +64,6 @@ class World:
         c.setTimeStep(time_step)
         c.setGravity(0, 0, -9.81 if gravity else 0.0)
         self.dt = time_step
-        self.robot_name = robot
         with tempfile.TemporaryDirectory(prefix="lfd-urdf-") as tmp:
             flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
             self.robot = c.loadURDF(str(_collision_urdf(robot, Path(tmp))), useFixedBase=True, flags=flags)
@@ -235,8 +234,8 @@ class World:
             return Q[seg] + slope[seg] * (tt - t_cmd[seg])[:, None], slope[seg]
 
         Qt, _ = at(ts)
-        Qs, Vt = at(ts - 0.5 * self.dt)
         Qs, _ = at(ts - self.dt)
+        _, Vt = at(ts - 0.5 * self.dt)  # the slope of the segment the step mostly lies in
         J = len(self.joints)
         q_sim = np.zeros((n_steps, J))
         tips = np.zeros((n_steps, 3))

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from scipy.spatial.transform import Rotation
 
 from stages import robots
 from stages.playback.meshes import asset
-from stages.playback.scene import quaternion
 from stages.types import PlaybackResult
 from stages.viewkit import palette
 
@@ -18,7 +18,8 @@ GOOD, BAD = (60, 180, 75), (230, 50, 50)
 
 
 def _rpy_quat(rpy):
-    return quaternion(robots._rpy_matrix(*rpy))
+    """A URDF origin's roll, pitch, yaw (fixed axes x, y, z) as a quaternion (x, y, z, w)."""
+    return Rotation.from_euler("xyz", rpy).as_quat()
 
 
 def _robot(rec, root, robot, arrays):
@@ -78,14 +79,13 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
         for b, ob in enumerate(d["obstacles"]):
             path = f"{root}/plots/clearance/{ob}"
             rec.log(path, rr.SeriesLines(names=f"clearance to {ob} [cm]", colors=[palette(b)]), static=True)
-            c = np.where(a["clearance"][:, b] < 0, np.nan, a["clearance"][:, b]) * 100
+            c = np.where(np.isfinite(a["clearance"][:, b]), a["clearance"][:, b], np.nan) * 100  # inf: > 1 m
             rec.send_columns(path, indexes=[ct], columns=rr.Scalars.columns(scalars=c))
         if d["obstacles"]:
-            req = d["figures"].get("widening", {}).get("target_m")
             rec.log(f"{root}/plots/clearance/required", rr.SeriesLines(names="required [cm]", colors=[BAD]),
                     static=True)
             rec.send_columns(f"{root}/plots/clearance/required", indexes=[ct], columns=rr.Scalars.columns(
-                scalars=np.full(len(a["check_time"]), 100 * (req - 0.002 if req else 0.02))))
+                scalars=np.full(len(a["check_time"]), 100 * d["required_clearance_m"])))
         cmd_t = rr.TimeColumn("time", duration=a["t_cmd"])
         for j, joint in enumerate(d["joints"]):
             limit = d["rated_speed"].get(joint)
