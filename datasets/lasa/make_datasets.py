@@ -15,6 +15,12 @@ channels = ["x", "y"]
 format = "lasa"
 shape = "{shape}"
 
+# Drawn by the iiwa on a horizontal A4 sheet in front of it, the shape scaled to fill it (as datasets/lasa_sine).
+[plane]
+origin = [0.55, 0.0, 0.20]
+x_axis = [0.0, 1.0, 0.0]
+scale = "fit"
+
 [params.gmm_gmr]
 n_components = 20
 
