@@ -7,7 +7,13 @@ import os
 import sys
 from pathlib import Path
 
-from bench import dtw_cases, ingest_cases, joint_angles_cases, synthesis_cases  # noqa: F401  (register their cases)
+from bench import (  # noqa: F401  (register their cases)
+    dtw_cases,
+    ingest_cases,
+    joint_angles_cases,
+    playback_cases,
+    synthesis_cases,
+)
 from bench.harness import Options, run_all, table
 
 # glibc's adaptive mmap threshold would let a freed large block be reused from the heap, so a second

@@ -196,7 +196,8 @@ def dmp_cases(opts):
 
 
 def _ours_all(shapes, out_root):
-    """The pipeline, cold cache, on every shape's dataset folder (datasets/lasa/<shape>)."""
+    """The pipeline, cold cache, on every shape's dataset folder (datasets/lasa/<shape>), ingest .. dmp: the
+    stages the peer script does (playback, which no peer does, is measured by the group ``playback``)."""
     import json
 
     from pipeline.runner import Runner
@@ -205,7 +206,7 @@ def _ours_all(shapes, out_root):
     errs = {}
     for s in shapes:
         r = Runner(PIPELINE, ROOT / "datasets" / "lasa" / s, out_root)
-        r.run()
+        r.run(only="dmp")
         m = json.loads((r.out_dir / "dmp" / "manifest.json").read_text())
         errs[s] = m["metrics"]["summary"]["rmse_to_demo_mean"]
     return errs
