@@ -411,6 +411,10 @@ class Runner:
                        for st in states],
             "warnings": warnings,
             "scenarios": scenarios,
+            # One row per scenario: what was expected, what came, why, and the judging stage's headline figures.
+            "table": [{"scenario": s.get("name"), "expect": s.get("expect"), "outcome": s["verdict"]["outcome"],
+                       "met": s["verdict"]["met"], "reason": s["verdict"].get("reason"),
+                       **(s["verdict"].get("summary") or {})} for s in scenarios],
             # True only when every scenario was judged and met its expect: one missed or not judged is False
             # (``unjudged`` counts the latter).
             "all_met": all(m is True for m in met),

@@ -345,7 +345,8 @@ class PlaybackResult:
             v = d["verdict"]
             out.append({"scenario": d["name"], "expect": d["expect"], "outcome": v["outcome"],
                         "met": v["outcome"] == d["expect"], "reason": v["reason"],
-                        "failed_check": v["failed_check"], "figures": d["figures"]})
+                        "failed_check": v["failed_check"], "figures": d["figures"],
+                        "summary": d.get("summary", {})})
         return out
 
     def to_store(self):

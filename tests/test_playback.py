@@ -6,13 +6,13 @@ import json
 
 import numpy as np
 import pytest
-from conftest import write_dataset
+from conftest import ROOT, write_dataset
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stages.playback import checks as ck
 from stages.playback import run as playback
-from stages.playback.scene import placement
+from stages.playback.scene import Solid, placement
 from stages.schema import Body, Plane, PlaybackParams, Scenario
 from stages.types import DmpResult, Rollout
 
@@ -148,3 +148,40 @@ def test_an_unchecked_scenario_is_not_success(tmp_path, run_lfd):
     report = json.loads((tmp_path / "out" / "d" / "report.json").read_text())
     assert code == 0  # --only: the user stopped early on purpose; the warning says what is unchecked
     assert report["all_met"] is False and report["unjudged"] == 2 and "not checked" in err
+
+
+@given(st.floats(0.01, 0.5), st.floats(0.01, 0.5), st.floats(0.01, 0.5), st.floats(-3.1, 3.1), st.floats(-1.5, 1.5))
+@settings(max_examples=50, deadline=None)
+def test_a_box_spans_the_heights_of_its_corners(a, b, c, yaw, pitch):
+    from scipy.spatial.transform import Rotation
+    rot = Rotation.from_euler("zy", [yaw, pitch])
+    box = Solid("b", "box", np.array([0.3, -0.2, 0.5]), np.array([a, b, c]), rot.as_quat(), True)
+    corners = np.array([[sx * a, sy * b, sz * c] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)])
+    z = rot.apply(corners)[:, 2] + 0.5
+    assert np.allclose(box.z_range(), (z.min(), z.max()), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["baxter_obstacle", "baxter_obstacle_fixed"])
+def test_the_shipped_baxter_experiments_meet_every_expectation(tmp_path, run_lfd, name):
+    """The paper's section 4.1 end to end: the raw movement clears the demonstrated 0.12 m box and fails the
+    higher ones; widened, it clears each by the required 2 cm; report.json's table says so."""
+    code, _, err = run_lfd("run", ROOT / "datasets" / name, "--out", tmp_path)
+    assert code == 0, err
+    report = json.loads((tmp_path / name / "report.json").read_text())
+    assert report["all_met"] is True
+    rows = {r["scenario"]: r for r in report["table"]}
+    for scen, row in rows.items():
+        (ob,) = row["obstacles"].values()
+        assert ob["nearest_link"].startswith("left_") and ob["passes"] in ("over", "beside")
+        if scen.startswith("widened_"):
+            assert row["outcome"] == "success" and ob["least_clearance_m"] >= 0.02
+            assert 1.0 <= row["amplitude"] <= 4.0 and set(row["widening_rad"]) == set(row["widen"])
+        elif scen.startswith("raw_"):
+            assert ob["height_m"] > 0.12 and row["outcome"] == "failure" and ob["least_clearance_m"] < 0.02
+    assert rows["reproduce"]["outcome"] == "success"
+    if name == "baxter_obstacle":  # s1 free: the widened arm goes over every box (Fig. 6d)
+        assert all(r["obstacles"][f"box_{s[8:]}"]["passes"] == "over" for s, r in rows.items()
+                   if s.startswith("widened_"))
+    else:  # s1 held: the 2x movement stays within its ratings; widening never touches s1
+        assert rows["faster_2x"]["max_speed_over_rated"] < 1.0
+        assert all("left_s1" not in (r["widen"] or ()) for r in rows.values())

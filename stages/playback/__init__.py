@@ -210,6 +210,7 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
                        "frames_time": m.frames_time, "t_cmd": tc, "q_cmd": Q, "qd_cmd": Qv,
                        **{f"frame:{n}": f for n, f in m.frames.items()}})
         info.append({"name": sc.name, "expect": sc.expect, "description": sc.description, "verdict": v,
+                     "summary": _summary(fig, solids, obstacle_names, r.widen, m),
                      "checks": results, "figures": fig, "joints": list(joints), "obstacles": obstacle_names,
                      "limits": {j: [limits[j].lower, limits[j].upper] for j in joints},
                      "rated_speed": {j: rated[j] for j in joints if j in rated},
@@ -234,6 +235,29 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
         "warnings": warnings,
     }
     return {"playback": out}, metrics
+
+
+def _summary(fig: dict, solids, obstacle_names, widen, m) -> dict:
+    """The scenario's row in report.json's table: each obstacle's height and top, the arm's least clearance to
+    it, which link comes nearest and whether over the obstacle's top or beside it, the widening (joints,
+    factor, rad), the largest joint speed against its rating, the tip error."""
+    row = {"obstacles": {}, "widen": list(widen) or None, "tip_rmse_m": fig["tip_rmse_m"],
+           "max_speed_over_rated": max(fig["speed_over_rated"].values(), default=None)}
+    by_name = {s.name: s for s in solids}
+    for b, name in enumerate(obstacle_names):
+        lo, hi = by_name[name].z_range()
+        ob = {"height_m": hi - lo, "top_m": hi, "least_clearance_m": fig["least_clearance_m"].get(name),
+              "nearest_link": None, "passes": None}
+        if len(m.clearance) and np.isfinite(m.clearance[:, b]).any():
+            i = int(np.nanargmin(np.where(np.isfinite(m.clearance[:, b]), m.clearance[:, b], np.nan)))
+            ob["nearest_link"] = m.closest_link[i][b]
+            # Nearest on the top face: the arm went over the obstacle; on a side face: round or beside it.
+            ob["passes"] = "over" if m.closest_point[i, b, 2] >= hi - 1e-3 else "beside"
+        row["obstacles"][name] = ob
+    if "widening" in fig:
+        row["amplitude"] = fig["widening"]["amplitude"]
+        row["widening_rad"] = fig["widening"]["widening_rad"]
+    return row
 
 
 def _interpolator(t, X):

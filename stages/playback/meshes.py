@@ -1,6 +1,7 @@
 """A robot's visual meshes as Rerun can show them: OBJ, STL and glTF as they are; COLLADA (Baxter's ``.DAE``)
 converted once to binary glTF with trimesh (+ pycollada), the well-kept library for mesh formats (quadric
-decimation was tried to shrink Baxter's 13 MB of meshes per scenario: it tore the torso's shading), and cached in
+decimation was tried to shrink Baxter's 18 MB of meshes: it tore the torso's shading; the recording logs the
+links that never move once, for every scenario), and cached in
 ``$XDG_CACHE_HOME/lfd-pipeline/meshes`` keyed by the file's content hash (written atomically: a killed
 conversion leaves no half file). Used by the recording only."""
 

@@ -61,6 +61,14 @@ class Solid:
     orientation: np.ndarray
     obstacle: bool
 
+    def z_range(self) -> tuple[float, float]:
+        """The lowest and highest world z of the body (m)."""
+        if self.kind == "box":
+            half = np.abs(Rotation.from_quat(self.orientation).as_matrix()[2]) @ (self.size / 2)
+        else:
+            half = float(self.size[0])
+        return float(self.center[2] - half), float(self.center[2] + half)
+
     @classmethod
     def of(cls, b: Body) -> "Solid":
         size = np.asarray(b.size if b.kind == "box" else (b.radius,), dtype=float)

@@ -7,7 +7,10 @@ position control with the URDF's effort limits as the motors' force bounds."""
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -47,11 +50,31 @@ class Measured:
     tip_target: np.ndarray  # (n, 3) where it should be
     clearance: np.ndarray   # (m, B) least distance of the arm to each obstacle body, at ``check_time``
     closest_link: list      # (m, B) the arm link nearest each obstacle
+    closest_point: np.ndarray  # (m, B, 3) the point of each obstacle nearest the arm (nan beyond 1 m)
     check_time: np.ndarray  # (m,)
     contacts: list          # (time, what, link, other) of every contact of the robot, at check instants
     frames_time: np.ndarray  # (f,) instants of ``frames``
     frames: dict            # link name -> (f, 7) world position and quaternion (x, y, z, w) for the recording
     seconds: float
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Bullet's URDF importer prints warnings (links without inertial data: Baxter's frames) with C printf,
+    into the user's progress lines; they say nothing about the result. Silence file descriptors 1 and 2."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved:
+            os.close(fd)
 
 
 class World:
@@ -66,7 +89,8 @@ class World:
         self.dt = time_step
         with tempfile.TemporaryDirectory(prefix="lfd-urdf-") as tmp:
             flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
-            self.robot = c.loadURDF(str(_collision_urdf(robot, Path(tmp))), useFixedBase=True, flags=flags)
+            with _quiet():
+                self.robot = c.loadURDF(str(_collision_urdf(robot, Path(tmp))), useFixedBase=True, flags=flags)
         self.joint_index, self.link_index, self.limits, self.effort = {}, {}, {}, {}
         for i in range(c.getNumJoints(self.robot)):
             info = c.getJointInfo(self.robot, i)
@@ -182,25 +206,27 @@ class World:
         return out, err
 
     def clearance_now(self, arm_ids, max_distance=1.0):
-        """Least distance from the arm's links to each obstacle body (inf beyond max_distance), and the links."""
-        d, where = [], []
+        """Least distance from the arm's links to each obstacle body (inf beyond max_distance), the links, and
+        the points of the bodies where it is reached (nan beyond max_distance)."""
+        d, where, on = [], [], []
         for name, (body, obstacle) in self.bodies.items():
             if not obstacle:
                 continue
-            best, link = np.inf, ""
+            best, link, point = np.inf, "", (np.nan, np.nan, np.nan)
             for pt in self.c.getClosestPoints(self.robot, body, max_distance):
                 if pt[3] in arm_ids and pt[8] < best:
-                    best, link = pt[8], self.link_name[pt[3]]
+                    best, link, point = pt[8], self.link_name[pt[3]], pt[6]
             d.append(best)
             where.append(link)
-        return d, where
+            on.append(point)
+        return d, where, on
 
     def kinematic_clearance(self, Q, arm_ids, every: int = 1) -> float:
         """The least arm-to-obstacle distance over joint positions Q (n, J), posed without dynamics."""
         least = np.inf
         for q in Q[::every]:
             self.set_q(q)
-            d, _ = self.clearance_now(arm_ids, max_distance=0.5)
+            d, _, _ = self.clearance_now(arm_ids, max_distance=0.5)
             if d:
                 least = min(least, min(d))
         return least
@@ -239,7 +265,7 @@ class World:
         J = len(self.joints)
         q_sim = np.zeros((n_steps, J))
         tips = np.zeros((n_steps, 3))
-        clear, closest, t_check, contacts = [], [], [], []
+        clear, closest, points, t_check, contacts = [], [], [], [], []
         f_time, frames = [], {name: [] for name in frame_links}
         robot_ids = {self.robot: "robot", **{b: n for n, (b, _) in self.bodies.items()}}
         for k in range(n_steps):
@@ -254,9 +280,10 @@ class World:
             q_sim[k] = [s[0] for s in st]
             tips[k] = self.tip(link, tool)
             if k % check_every == 0 or k == n_steps - 1:
-                d, w = self.clearance_now(arm_ids)
+                d, w, on = self.clearance_now(arm_ids)
                 clear.append(d)
                 closest.append(w)
+                points.append(on)
                 t_check.append(ts[k])
                 for pt in c.getContactPoints(r):
                     other = robot_ids.get(pt[2], f"body {pt[2]}")
@@ -271,6 +298,7 @@ class World:
                     frames[name].append(np.r_[pos, orn])
         return Measured(time=ts - t_cmd[0], q=q_sim, q_target=Qt, tip=tips, tip_target=tip_target_fn(ts),
                         clearance=np.asarray(clear, dtype=float).reshape(len(t_check), -1), closest_link=closest,
+                        closest_point=np.asarray(points, dtype=float).reshape(len(t_check), -1, 3),
                         check_time=np.asarray(t_check) - t_cmd[0], contacts=contacts,
                         frames_time=np.asarray(f_time) - t_cmd[0],
                         frames={n: np.asarray(v) for n, v in frames.items()},

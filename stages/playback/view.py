@@ -15,6 +15,7 @@ from stages.types import PlaybackResult
 from stages.viewkit import palette
 
 GOOD, BAD = (60, 180, 75), (230, 50, 50)
+STILL = "/robot_still"  # the links that do not move in any scenario, shared by every tab
 
 
 def _rpy_quat(rpy):
@@ -22,12 +23,39 @@ def _rpy_quat(rpy):
     return Rotation.from_euler("xyz", rpy).as_quat()
 
 
-def _robot(rec, root, robot, arrays):
-    """Static meshes under ``root/<link>/visual_k`` (their URDF origin), the link frames posed per frame."""
-    times = rr.TimeColumn("time", duration=arrays["frames_time"])
+def _eye(path: np.ndarray) -> rrb.EyeControls3D:
+    """A camera in front of the robot and above it, looking at the movement with the robot behind it (the
+    viewer's default looks from wherever the bounding box puts it, often behind Baxter's torso)."""
+    centre = (path.min(0) + path.max(0)) / 2
+    target = np.array([0.6 * centre[0], 0.6 * centre[1], centre[2]])
+    ahead = np.array([centre[0], centre[1], 0.0])
+    ahead = ahead / np.linalg.norm(ahead) if np.linalg.norm(ahead) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    side = Rotation.from_euler("z", 35, degrees=True).apply(ahead)
+    dist = max(1.8, 3.0 * float(np.ptp(path, axis=0).max()))
+    el = np.radians(30)
+    eye = target + dist * (np.cos(el) * side + np.sin(el) * np.array([0.0, 0.0, 1.0]))
+    return rrb.EyeControls3D(position=eye, look_target=target, eye_up=[0.0, 0.0, 1.0])
+
+
+def _static_links(robot, arrays) -> dict:
+    """Links that stand still in every scenario (Baxter's pedestal, torso, head, parked arm): link -> pose (7,).
+
+    Their meshes are logged once, not once per scenario: Baxter's are 12 MB of the 18."""
+    out = {}
+    for link in dict.fromkeys(v.link for v in robots.visuals(robot)):
+        frames = [a.get(f"frame:{link}") for a in arrays]
+        if not frames or any(f is None or not len(f) for f in frames):
+            continue
+        ref = frames[0][0]
+        if all(np.abs(f - ref).max() < 1e-6 for f in frames):
+            out[link] = ref
+    return out
+
+
+def _meshes(rec, root, robot, links):
+    """Each link's visual meshes, static, under ``root/<link>/visual_k`` (at their URDF origin)."""
     for k, v in enumerate(robots.visuals(robot)):
-        key = f"frame:{v.link}"
-        if key not in arrays:
+        if v.link not in links:
             continue
         data, media = asset(v.mesh)
         path = f"{root}/{v.link}/visual_{k}"
@@ -36,10 +64,16 @@ def _robot(rec, root, robot, arrays):
         color = None if v.rgba is None else [int(255 * c) for c in v.rgba]
         rec.log(path, rr.Asset3D(contents=data, media_type=media,
                                  albedo_factor=color if media != "model/gltf-binary" else None), static=True)
-    for link in dict.fromkeys(v.link for v in robots.visuals(robot)):
-        f = arrays.get(f"frame:{link}")
-        if f is None:
-            continue
+
+
+def _robot(rec, root, robot, arrays, static):
+    """The moving links' meshes under ``root``, their frames posed per frame."""
+    times = rr.TimeColumn("time", duration=arrays["frames_time"])
+    moving = [lk for lk in dict.fromkeys(v.link for v in robots.visuals(robot))
+              if lk not in static and f"frame:{lk}" in arrays]
+    _meshes(rec, root, robot, moving)
+    for link in moving:
+        f = arrays[f"frame:{link}"]
         rec.send_columns(f"{root}/{link}", indexes=[times],
                          columns=rr.Transform3D.columns(translation=f[:, :3], quaternion=f[:, 3:7]))
 
@@ -47,13 +81,20 @@ def _robot(rec, root, robot, arrays):
 def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
     res: PlaybackResult = outputs["playback"]
     tabs = []
+    static = _static_links(res.robot, res.arrays)
+    if static:
+        rec.log(STILL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _meshes(rec, STILL, res.robot, static)
+        for link, f in static.items():
+            rec.log(f"{STILL}/{link}", rr.Transform3D(translation=f[:3], quaternion=rr.Quaternion(xyzw=f[3:7])),
+                    static=True)
     for k, (a, d) in enumerate(zip(res.arrays, res.info)):
         name = d["name"]
         root = f"/scenarios/{name}"
         v = d["verdict"]
         met = v["outcome"] == d["expect"]
         rec.log(f"{root}/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _robot(rec, f"{root}/world/robot", res.robot, a)
+        _robot(rec, f"{root}/world/robot", res.robot, a, static)
         for b in d["bodies"]:
             color = (255, 80, 80, 140) if b["obstacle"] else (200, 190, 160, 200)
             if b["kind"] == "box":
@@ -107,6 +148,11 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
         lines = [f"# {name}: {v['outcome']} (expected {d['expect']}) - {'met' if met else 'MISSED'}",
                  d["description"], "", f"**{v['reason']}**", "", "| check | result |", "|---|---|"]
         lines += [f"| {c['check']} | {'pass' if c['passed'] else 'FAIL'}: {c['message']} |" for c in d["checks"]]
+        for ob, o in (d.get("summary") or {}).get("obstacles", {}).items():
+            if o["least_clearance_m"] is not None:
+                lines += ["", f"Obstacle {ob} ({o['height_m'] * 100:.0f} cm high): nearest {o['nearest_link']}, "
+                          f"{o['least_clearance_m'] * 100:.1f} cm, "
+                          + ("over its top" if o["passes"] == "over" else "beside it")]
         if "widening" in d["figures"]:
             w = d["figures"]["widening"]
             lines += ["", f"Widening: amplitude x{w['amplitude']:.3f} ("
@@ -117,7 +163,8 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
             plots.append(rrb.TimeSeriesView(origin=f"{root}/plots/clearance", name="clearance [cm]"))
         plots.append(rrb.TimeSeriesView(origin=f"{root}/plots/speed", name="joint speed / rated"))
         tabs.append(rrb.Horizontal(
-            rrb.Spatial3DView(origin=f"{root}/world", name=f"{name}: robot, target (blue) and drawn path"),
+            rrb.Spatial3DView(origin=f"{root}/world", contents=[f"{root}/world/**", f"{STILL}/**"],
+                              name=f"{name}: robot, target (blue) and drawn path", eye_controls=_eye(a["tip"])),
             rrb.Vertical(rrb.TextDocumentView(origin=f"{root}/verdict", name="verdict"), *plots),
             column_shares=[3, 2], name=f"{name} ({'ok' if met else 'MISSED'})"))
     return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=True)
