@@ -185,3 +185,33 @@ def test_the_shipped_baxter_experiments_meet_every_expectation(tmp_path, run_lfd
     else:  # s1 held: the 2x movement stays within its ratings; widening never touches s1
         assert rows["faster_2x"]["max_speed_over_rated"] < 1.0
         assert all("left_s1" not in (r["widen"] or ()) for r in rows.values())
+
+
+def _joint_move(q0, q1, duration=3.0, rate=100.0, name="move"):
+    """A minimum-jerk joint-space move from q0 to q1 (rad), as a DMP rollout would carry it."""
+    t = np.arange(int(duration * rate) + 1) / rate
+    s = t / duration
+    h = 10 * s**3 - 15 * s**4 + 6 * s**5
+    x = np.asarray(q0) + np.outer(h, np.subtract(q1, q0))
+    v = np.gradient(x, t, axis=0)
+    return Rollout(name, t, x, v, np.gradient(v, t, axis=0), np.inf, x[0], x[-1])
+
+
+def test_baxter_folding_its_forearm_into_its_torso_is_a_self_collision():
+    """The torso is checked as convex parts: its hull would cover the shoulders; no part may be skipped."""
+    from stages.robots import BAXTER_UNTUCKED
+
+    joints = tuple(f"left_{k}" for k in ("s0", "s1", "e0", "e1", "w0", "w1", "w2"))
+    rest = [BAXTER_UNTUCKED["left"][j[5:]] for j in joints]
+    into = [0.44, 0.81, -0.36, 2.5, 0.0, 0.0, 0.74]  # elbow fully bent, the forearm across the torso's side
+    beside = [0.6, -0.3, -1.19, 1.2, 0.67, 1.03, -0.5]  # the arm out in front, clear of the body
+    dmp = DmpResult(channels=joints, units=("rad",) * 7, encoding="rbf",
+                    rollouts=(_joint_move(rest, beside, name="reproduction"), _joint_move(rest, beside, name="out"),
+                              _joint_move(rest, into, name="fold")))
+    scen = (Scenario(name="out", expect="success"), Scenario(name="fold", expect="failure"))
+    _, metrics = playback(dmp, params=PlaybackParams(), scenarios=scen, space="joint", robot="baxter",
+                          plane=None, bodies=())
+    s = metrics["scenarios"]
+    assert s["out"]["outcome"] == "success", s["out"]["reason"]
+    assert s["fold"]["outcome"] == "failure" and "self-collision" in s["fold"]["reason"]
+    assert "torso" in s["fold"]["reason"]

@@ -47,11 +47,6 @@ def _park(robot: str, joints, params: PlaybackParams) -> dict:
     return {k: v for k, v in park.items() if k not in joints}
 
 
-#: Baxter's torso collides as the convex hull of its mesh (PyBullet's rule for meshes on a moving body), which
-#: takes in the space beside the shoulders where the upper arm moves: the arm's links are not checked against
-#: it (against the other arm, the head, the pedestal and every body of the world they are).
-
-
 def _reference_pose(robot: str) -> dict:
     """A pose the real robot takes without touching itself: Baxter untucked, the iiwa at its IK rest pose."""
     if robot == "baxter":
@@ -137,9 +132,10 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
         world = sim.World(robot, time_step=params.time_step, bodies=solids, park=park, joints=joints,
                           gains=params.gains, gravity=not params.gravity_compensation)
         try:
-            ignored = world.ignore_overlaps(_reference_pose(robot),
-                                            same_arm=arm if robot == "baxter" else (),
-                                            also=[(a, "torso") for a in arm] if robot == "baxter" else ())
+            # Baxter's torso is checked as convex parts (sim.convex_parts): only the pairs that touch at the
+            # untucked pose (the shoulder mounts) are off, with the pairs within one arm (its cylinders
+            # overlap at every joint; its limits keep the links apart).
+            ignored = world.ignore_overlaps(_reference_pose(robot), same_arm=arm if robot == "baxter" else ())
             arm_ids = {world.link_index[n] for n in arm if n in world.link_index}
             ik_err = None
             t_cmd = r.time

@@ -8,8 +8,10 @@ position control with the URDF's effort limits as the motors' force bounds."""
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import re
+import shutil
 import sys
 import tempfile
 import time
@@ -20,20 +22,52 @@ import numpy as np
 import pybullet as pb
 from pybullet_utils.bullet_client import BulletClient
 
+from stages.playback.meshes import cache_dir
 from stages.robots import urdf_path
 
 SHARE_MARKER = "example-robot-data/"
+VHACD_RESOLUTION = 100_000  # voxels (V-HACD's default); the torso in 7 parts, 0.7 s once
+
+
+def convex_parts(mesh: Path) -> Path:
+    """A collision mesh as nearly convex parts, one OBJ object each (V-HACD, the decomposition PyBullet ships),
+    cached beside the recording's meshes, keyed by the file's content and PyBullet's version (written
+    atomically). PyBullet collides a mesh as its convex hull, and a COLLADA file only so: Baxter's torso hull
+    takes in the space beside the shoulders where the upper arm moves; as parts (a compound of hulls) it
+    does not, and the arm can be checked against the torso."""
+    raw = mesh.read_bytes()
+    key = hashlib.sha256(raw + f"vhacd {pb.getAPIVersion()} {VHACD_RESOLUTION}".encode()).hexdigest()[:32]
+    out = cache_dir() / f"{key}-parts.obj"
+    if out.is_file():
+        return out
+    import trimesh
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="lfd-vhacd-") as tmp:
+        src, dst = Path(tmp) / "in.obj", Path(tmp) / "out.obj"
+        trimesh.load(mesh, force="mesh").export(src)
+        with _quiet():
+            pb.vhacd(str(src), str(dst), str(Path(tmp) / "log.txt"), resolution=VHACD_RESOLUTION)
+        part = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+        try:
+            shutil.copyfile(dst, part)
+            os.replace(part, out)
+        finally:
+            part.unlink(missing_ok=True)
+    return out
 
 
 def _collision_urdf(robot: str, folder: Path) -> Path:
     """The robot's URDF without its visual elements (PyBullet never draws in DIRECT mode; Baxter's COLLADA
-    visuals cost 1.1 s to parse) and with ``package://`` paths made absolute (PyBullet cannot resolve them)."""
+    visuals cost 1.1 s to parse), with ``package://`` paths made absolute (PyBullet cannot resolve them) and
+    COLLADA collision meshes decomposed into convex parts (``convex_parts``)."""
     src = urdf_path(robot)
     if robot == "kuka_iiwa":
         return src
     text = re.sub(r"<visual>.*?</visual>", "", src.read_text(), flags=re.S)
     share = str(src).split(SHARE_MARKER)[0]
     text = text.replace("package://" + SHARE_MARKER, share + SHARE_MARKER)
+    text = re.sub(r'filename="([^"]+\.(?:DAE|dae))"', lambda m: f'filename="{convex_parts(Path(m.group(1)))}"', text)
     out = folder / src.name
     out.write_text(text)
     return out
