@@ -19,11 +19,33 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
-from pybullet_utils.bullet_client import BulletClient
 
 from stages.playback.meshes import cache_dir
 from stages.robots import urdf_path
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Bullet's URDF importer prints warnings (links without inertial data: Baxter's frames) with C printf,
+    into the user's progress lines; they say nothing about the result. Silence file descriptors 1 and 2."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved:
+            os.close(fd)
+
+
+with _quiet():  # pybullet prints its build time on import
+    import pybullet as pb
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402
 
 SHARE_MARKER = "example-robot-data/"
 VHACD_RESOLUTION = 100_000  # voxels (V-HACD's default); the torso in 7 parts, 0.7 s once
@@ -92,31 +114,13 @@ class Measured:
     seconds: float
 
 
-@contextlib.contextmanager
-def _quiet():
-    """Bullet's URDF importer prints warnings (links without inertial data: Baxter's frames) with C printf,
-    into the user's progress lines; they say nothing about the result. Silence file descriptors 1 and 2."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in saved:
-            os.close(fd)
-
-
 class World:
     """A robot on a fixed base at the origin and static collision bodies around it."""
 
     def __init__(self, robot: str, *, time_step: float, bodies=(), park=None, joints=(), gains=(0.3, 1.0),
                  gravity: bool = True):
-        self.c = BulletClient(connection_mode=pb.DIRECT)
+        with _quiet():  # the client prints "argv[0]=" on connecting
+            self.c = BulletClient(connection_mode=pb.DIRECT)
         c = self.c
         c.setTimeStep(time_step)
         c.setGravity(0, 0, -9.81 if gravity else 0.0)
