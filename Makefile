@@ -7,7 +7,7 @@ OUT     ?= outputs
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.lfd-installed
 
-.PHONY: all run test bench status view lock clean lasa-all
+.PHONY: all run test bench status view lock clean lasa-all pictures
 
 all: run
 
@@ -36,6 +36,10 @@ bench: $(STAMP)
 # All 30 LASA handwriting shapes, one dataset folder each, in one process.
 lasa-all: $(STAMP)
 	$(BIN)/lfd run datasets/lasa/*/ --out $(OUT)
+
+# The README's pictures, rendered by `lfd preview` (headless: needs xvfb-run and mesa-vulkan-drivers here).
+pictures: $(STAMP)
+	$(BIN)/python docs/pictures.py $(OUT)
 
 # Regenerate the lock file (needs uv: `pip install uv`).
 lock:

@@ -12,6 +12,7 @@ from bench import (  # noqa: F401  (register their cases)
     ingest_cases,
     joint_angles_cases,
     playback_cases,
+    preview_cases,
     synthesis_cases,
 )
 from bench.harness import Options, run_all, table

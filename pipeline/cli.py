@@ -130,24 +130,90 @@ def status(
     _guard(go)
 
 
+def _recordings(r, dataset: Path, stage: str | None) -> list[Path]:
+    files = sorted(r.out_dir.glob("*/*.rrd"), key=lambda p: [s.name for s in r.pipeline.stages].index(p.parent.name)
+                   if p.parent.name in [s.name for s in r.pipeline.stages] else 99)
+    if stage is not None:
+        names = [s.name for s in r.pipeline.stages if s.record]
+        if stage not in names:
+            print(f"error: --stage {stage}: not a stage with a recording (stages: {', '.join(names)})",
+                  file=sys.stderr)
+            raise typer.Exit(EXIT_BAD_INPUT)
+        files = [p for p in files if p.parent.name == stage]
+    if not files:
+        print(f"error: no recordings{f' of {stage}' if stage else ''} under {r.out_dir}; run `lfd run {dataset}` first",
+              file=sys.stderr)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    return files
+
+
 @app.command()
 def view(
     dataset: Path = typer.Argument(..., help="dataset folder holding dataset.toml"),
     out: Path = typer.Option(Path("outputs"), "--out", help="output root"),
+    stage: Optional[str] = typer.Option(None, "--stage", help="only this stage's recording"),
+    web: bool = typer.Option(False, "--web", help="serve the web viewer on 127.0.0.1 instead of opening the "
+                             "native one (for a machine without a screen: forward the port, e.g. ssh -L)"),
+    port: int = typer.Option(0, "--port", min=0, max=65535, help="with --web: the web viewer's HTTP port "
+                             "(default: a free one)"),
 ):
-    """Open every stage's recording of DATASET in the Rerun viewer."""
+    """Open every stage's recording of DATASET in the Rerun viewer (or, with --web, serve it)."""
 
     def go(console):
-        import shutil
         import subprocess
 
+        from pipeline import viewer
+
         r = _runner(dataset, out, 1, None)
-        files = sorted(str(p) for p in r.out_dir.glob("*/*.rrd"))
-        if not files:
-            print(f"error: no recordings under {r.out_dir}; run `lfd run {dataset}` first", file=sys.stderr)
-            raise typer.Exit(EXIT_BAD_INPUT)
-        exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
-        raise typer.Exit(subprocess.call([exe, *files]))
+        files = _recordings(r, dataset, stage)
+        if not web:
+            raise typer.Exit(subprocess.call([viewer.rerun_exe(), *map(str, files)]))
+        import signal
+
+        def stop(*_):
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, stop)  # a supervisor's stop ends the viewer too
+        proc, url = viewer.serve_web(files, web_port=port)
+        print(f"web viewer: {url}\n(serving {len(files)} recording(s) on 127.0.0.1 only; Ctrl-C stops it)",
+              file=sys.stderr, flush=True)
+        try:
+            code = proc.wait()
+        except KeyboardInterrupt:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+            code = 0
+        raise typer.Exit(code)
+
+    _guard(go)
+
+
+@app.command()
+def preview(
+    dataset: Path = typer.Argument(..., help="dataset folder holding dataset.toml"),
+    out: Path = typer.Option(Path("outputs"), "--out", help="output root"),
+    stage: Optional[str] = typer.Option(None, "--stage", help="only this stage's recording"),
+):
+    """Render every stage's recording of DATASET headless with the real viewer into a PNG beside it
+    (OUT/<dataset>/<stage>/preview.png): for a server, a CI log or a pull request."""
+
+    def go(console):
+        import subprocess
+
+        from pipeline import viewer
+
+        r = _runner(dataset, out, 1, None)
+        for rrd in _recordings(r, dataset, stage):
+            png = rrd.with_name("preview.png")
+            try:
+                seconds = viewer.screenshot(rrd, png)
+            except (RuntimeError, OSError, subprocess.SubprocessError) as e:
+                print(f"error: {e}", file=sys.stderr)
+                raise typer.Exit(EXIT_ERROR)
+            print(f"preview {rrd.parent.name:<13} {png}  ({seconds:.1f} s)", file=sys.stderr, flush=True)
 
     _guard(go)
 

@@ -331,7 +331,8 @@ class Runner:
                 out_info[name] = {"type": spec.outputs[name], "content_hash": content_hash(art)}
             if spec.record:
                 t1 = time.perf_counter()
-                files.append(self._record(spec, tmp, outputs, inputs, params, parts))
+                files.append(self._record(spec, tmp, outputs, inputs, params, parts,
+                                          warnings=(metrics or {}).get("warnings") or []))
                 t_record = time.perf_counter() - t1
             seconds = time.perf_counter() - t0
             manifest = {
@@ -367,13 +368,36 @@ class Runner:
             self.refs[name] = ArtifactRef(name, spec.outputs[name], out_info[name]["content_hash"], final, art)
         return seconds
 
-    def _record(self, spec, folder, outputs, inputs, params, parts) -> Path:
+    def _record(self, spec, folder, outputs, inputs, params, parts, warnings=()) -> Path:
         import rerun as rr
+        import rerun.blueprint as rrb
 
         # One explicit stream per output file; never the global recording. Properties off: they carry
         # the wall-clock start time, which would make every file differ for the same content.
         rec = rr.RecordingStream(self.pipeline.app_id, recording_id=self.recording_id, send_properties=False)
-        blueprint = import_object(spec.record)(rec, outputs=outputs, inputs=inputs, params=params, **parts)
+        # Strict: a view that logs something Rerun refuses fails the stage (otherwise it is a warning and a
+        # silently missing entity in the file).
+        strict = rr.strict_mode()
+        rr.set_strict_mode(True)
+        try:
+            blueprint = import_object(spec.record)(rec, outputs=outputs, inputs=inputs, params=params, **parts)
+        except Exception as e:
+            raise StageFailure(spec.name, RuntimeError(f"its recording: {type(e).__name__}: {e}")) from e
+        finally:
+            rr.set_strict_mode(strict)
+        if warnings:
+            # What the stage doubts, where the data is: a panel under the stage's own views, and a log entry.
+            text = "\n".join(f"- {w}" for w in warnings)
+            rec.log(WARNINGS, rr.TextDocument(f"## {spec.name}: {len(warnings)} warning(s)\n\n{text}",
+                                              media_type=rr.MediaType.MARKDOWN), static=True)
+            for w in warnings:
+                rec.log(f"{WARNINGS}/log", rr.TextLog(w, level=rr.TextLogLevel.WARN), static=True)
+            if blueprint is not None and blueprint.root_container is not None:
+                blueprint.root_container = rrb.Vertical(
+                    blueprint.root_container, rrb.TextDocumentView(origin=WARNINGS, name="warnings"),
+                    row_shares=[5, 1])
+        if blueprint is not None:
+            blueprint.collapse_panels = True  # the views get the window; the panels are a click away
         path = folder / f"{spec.name}.rrd"
         rec.save(str(path), default_blueprint=blueprint)
         rec.flush()
@@ -423,6 +447,10 @@ class Runner:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         _write_json_atomic(self.out_dir / "report.json", report)
         self.report = report
+
+
+#: The entity of a recording that holds the stage's warnings (the runner writes it; views leave it alone).
+WARNINGS = "/stage_warnings"
 
 
 class StageFailure(RuntimeError):

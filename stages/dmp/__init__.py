@@ -158,7 +158,8 @@ def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params
 
 
 def run(synthesis: Trajectory, alignment: Alignment, *, params: DmpParams, scenarios: tuple, space: str,
-        ctx=None):
+        robot: str | None = None, ctx=None):
+    """``robot`` is read by the recording only (the joints' limits drawn beside the rollouts)."""
     t, ref = synthesis.time, synthesis.mean
     if params.encoding == "rbf":
         prim = Primitive.from_trajectory(t, ref, params)

@@ -20,7 +20,8 @@ from stages.schema import DtwAlignParams
 from stages.types import Alignment, Demonstrations
 
 
-def run(motions: Demonstrations, *, params: DtwAlignParams, ctx=None):
+def run(motions: Demonstrations, *, params: DtwAlignParams, robot: str | None = None, ctx=None):
+    """``robot`` is read by the recording only (the joints' limits drawn beside the demos)."""
     demos = motions
     jobs = n_jobs(ctx)
     if len(demos.demos) < 1:

@@ -26,7 +26,8 @@ from stages.schema import GmmGmrParams
 from stages.types import Alignment, BicSelection, GaussianMixtureModel, Trajectory
 
 
-def run(alignment: Alignment, bic: BicSelection, *, params: GmmGmrParams, ctx=None):
+def run(alignment: Alignment, bic: BicSelection, *, params: GmmGmrParams, robot: str | None = None, ctx=None):
+    """``robot`` is read by the recording only (the joints' limits drawn beside the GMR)."""
     al = alignment
     K = params.n_components or int(bic.chosen_k)
     X = data_matrix(al.time, al.aligned)

@@ -7,14 +7,17 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from stages import plotkit
+from stages.plotkit import UI
 from stages.types import INFERRED, KINECT_BONES, KINECT_JOINTS, NOT_TRACKED, Demonstrations
-from stages.viewkit import palette, xyz
+from stages.viewkit import palette, unit_of, xyz
 
 TIMELINE = "time"
 #: Joints whose coordinates are plotted for skeletons (all 75 channels in one plot are unreadable).
 ARM_JOINTS = ("ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft",
               "ShoulderRight", "ElbowRight", "WristRight", "HandRight")
 STATE_COLORS = {2: (60, 200, 90), INFERRED: (250, 190, 40), NOT_TRACKED: (230, 50, 50)}
+
 
 
 def _plotted_channels(demos: Demonstrations) -> list[int]:
@@ -27,9 +30,10 @@ def _xyz(demos: Demonstrations, values: np.ndarray) -> np.ndarray | None:
     return xyz(demos.channels, values) if demos.kind == "cartesian" else None
 
 
-def record(rec: rr.RecordingStream, *, outputs, inputs=None, params=None, **_) -> rrb.Blueprint:
+def record(rec: rr.RecordingStream, *, outputs, inputs=None, params=None, robot=None, **_) -> rrb.Blueprint:
     demos: Demonstrations = outputs["demos"]
     plotted = _plotted_channels(demos)
+    limits = plotkit.channel_limits(robot, demos.channels) if demos.kind == "joint" else {}
     # Kinect camera space is x left, y up, z away from the sensor; robot frames are z up. Telling the
     # viewer makes it orbit around the right "up".
     camera = demos.kind == "skeleton" or bool(demos.joints)  # skeletons, or paths taken from them
@@ -41,15 +45,20 @@ def record(rec: rr.RecordingStream, *, outputs, inputs=None, params=None, **_) -
             rec.log(path, rr.SeriesLines(names=f"{demos.channels[i]} [{demos.units[i]}]",
                                          colors=[palette(i)]), static=True)
             rec.send_columns(path, indexes=[times], columns=rr.Scalars.columns(scalars=d.values[:, i]))
+            if demos.channels[i] in limits:
+                plotkit.beyond_marks(rec, f"{path}/beyond", d.time, d.values[:, i], *limits[demos.channels[i]],
+                                     demos.channels[i])
         xyz = _xyz(demos, d.values)
         if xyz is not None:
-            rec.log(f"/world/demos/{d.name}/path", rr.LineStrips3D([xyz], colors=[palette(k)], radii=0.0015,
+            rec.log(f"/world/demos/{d.name}/path", rr.LineStrips3D([xyz], colors=[palette(k)], radii=UI(1.5),
                                                                    labels=[d.name]), static=True)
             rec.send_columns(f"/world/demos/{d.name}/now", indexes=[times],
-                             columns=rr.Points3D.columns(positions=xyz, radii=[0.006] * len(xyz)))
+                             columns=rr.Points3D.columns(positions=xyz, radii=np.full(len(xyz), UI(5.0))))
         if demos.kind == "skeleton":
             _skeleton(rec, demos, d, k)
-    return blueprint(demos)
+    paths = [p for p in (_xyz(demos, d.values) for d in demos.demos) if p is not None]
+    return blueprint(demos, plotkit.eye_on(np.concatenate(paths), up=(0.0, 1.0, 0.0) if camera else (0.0, 0.0, 1.0))
+                     if paths else None)
 
 
 def _skeleton(rec, demos: Demonstrations, d, k: int) -> None:
@@ -72,14 +81,15 @@ def _skeleton(rec, demos: Demonstrations, d, k: int) -> None:
                             show_labels=False))
 
 
-def blueprint(demos: Demonstrations) -> rrb.Blueprint:
-    plots = rrb.Tabs(*[rrb.TimeSeriesView(origin=f"/plots/{d.name}", name=d.name) for d in demos.demos],
-                     name="channels")
+def blueprint(demos: Demonstrations, eye=None) -> rrb.Blueprint:
+    unit = unit_of(demos.units)
+    plots = rrb.Tabs(*[rrb.TimeSeriesView(origin=f"/plots/{d.name}", name=f"{d.name}: channels as recorded [{unit}]")
+                       for d in demos.demos], name="channels")
     if demos.kind == "joint":
-        return rrb.Blueprint(plots, collapse_panels=False)
+        return rrb.Blueprint(plots)
     if demos.kind == "skeleton":
         world = rrb.Tabs(*[rrb.Spatial3DView(origin="/world", contents=f"/world/demos/{d.name}/**", name=d.name)
                            for d in demos.demos], name="skeletons")
     else:
-        world = rrb.Spatial3DView(origin="/world", name="paths")
-    return rrb.Blueprint(rrb.Horizontal(world, plots, column_shares=[3, 2]), collapse_panels=False)
+        world = rrb.Spatial3DView(origin="/world", name=f"demonstrated paths [{unit}]", eye_controls=eye)
+    return rrb.Blueprint(rrb.Horizontal(world, plots, column_shares=[3, 2]))

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stages.playback.meshes import cache_dir
+from stages.meshes import cache_dir
 from stages.robots import urdf_path
 
 

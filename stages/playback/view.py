@@ -9,18 +9,12 @@ import rerun as rr
 import rerun.blueprint as rrb
 from scipy.spatial.transform import Rotation
 
-from stages import robots
-from stages.playback.meshes import asset
+from stages import robot_view, robots
 from stages.types import PlaybackResult
 from stages.viewkit import palette
 
 GOOD, BAD = (60, 180, 75), (230, 50, 50)
 STILL = "/robot_still"  # the links that do not move in any scenario, shared by every tab
-
-
-def _rpy_quat(rpy):
-    """A URDF origin's roll, pitch, yaw (fixed axes x, y, z) as a quaternion (x, y, z, w)."""
-    return Rotation.from_euler("xyz", rpy).as_quat()
 
 
 def _eye(path: np.ndarray) -> rrb.EyeControls3D:
@@ -52,30 +46,13 @@ def _static_links(robot, arrays) -> dict:
     return out
 
 
-def _meshes(rec, root, robot, links):
-    """Each link's visual meshes, static, under ``root/<link>/visual_k`` (at their URDF origin)."""
-    for k, v in enumerate(robots.visuals(robot)):
-        if v.link not in links:
-            continue
-        data, media = asset(v.mesh)
-        path = f"{root}/{v.link}/visual_{k}"
-        rec.log(path, rr.Transform3D(translation=v.xyz, quaternion=rr.Quaternion(xyzw=_rpy_quat(v.rpy)),
-                                     scale=v.scale), static=True)
-        color = None if v.rgba is None else [int(255 * c) for c in v.rgba]
-        rec.log(path, rr.Asset3D(contents=data, media_type=media,
-                                 albedo_factor=color if media != "model/gltf-binary" else None), static=True)
-
-
 def _robot(rec, root, robot, arrays, static):
     """The moving links' meshes under ``root``, their frames posed per frame."""
     times = rr.TimeColumn("time", duration=arrays["frames_time"])
     moving = [lk for lk in dict.fromkeys(v.link for v in robots.visuals(robot))
               if lk not in static and f"frame:{lk}" in arrays]
-    _meshes(rec, root, robot, moving)
-    for link in moving:
-        f = arrays[f"frame:{link}"]
-        rec.send_columns(f"{root}/{link}", indexes=[times],
-                         columns=rr.Transform3D.columns(translation=f[:, :3], quaternion=f[:, 3:7]))
+    robot_view.meshes(rec, root, robot, moving)
+    robot_view.pose(rec, root, {link: arrays[f"frame:{link}"] for link in moving}, times)
 
 
 def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
@@ -84,10 +61,8 @@ def record(rec: rr.RecordingStream, *, outputs, **_) -> rrb.Blueprint:
     static = _static_links(res.robot, res.arrays)
     if static:
         rec.log(STILL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _meshes(rec, STILL, res.robot, static)
-        for link, f in static.items():
-            rec.log(f"{STILL}/{link}", rr.Transform3D(translation=f[:3], quaternion=rr.Quaternion(xyzw=f[3:7])),
-                    static=True)
+        robot_view.meshes(rec, STILL, res.robot, static)
+        robot_view.pose(rec, STILL, static)
     for k, (a, d) in enumerate(zip(res.arrays, res.info)):
         name = d["name"]
         root = f"/scenarios/{name}"
