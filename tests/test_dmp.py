@@ -117,3 +117,26 @@ def test_scenario_with_wrong_goal_length_names_the_key():
     with pytest.raises(ConfigError, match="obstacles need a Cartesian dataset"):
         scenario_rollout(prim, Scenario(name="o", expect="success", obstacle={"kind": "point", "center": (0, 0)}),
                          ("j1", "j2"), "joint", DmpParams())
+
+
+def test_a_rollout_that_leaves_the_joint_limits_is_a_warning(tmp_path, run_lfd):
+    """Real Baxter greet recording: a goal 2 rad beyond s1's range is generated (the DMP goes where it is sent)
+    and said, at the end of the run and in the recording's warnings panel."""
+    from conftest import TEST_DATASETS, shared, write_dataset
+
+    src = (TEST_DATASETS / "baxter_greet" / "dataset.toml").read_text()
+    toml = src.replace('files = ["../../../../shared/data/baxter/birl/greet.dat"]',
+                       f'files = ["{shared("baxter", "birl", "greet.dat")}"]')
+    toml += ('\n[params.gmm_gmr]\nn_components = 5\n[[scenarios]]\nname = "far"\nexpect = "failure"\n'
+             'offset = [0, 3.5, 0, 0, 0, 0, 0, 0]\n')
+    folder = write_dataset(tmp_path / "greet", toml)
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "dmp")
+    assert code == 0, err
+    assert "rollout far: left_s1 leaves its position limits" in err
+    import json
+
+    m = json.loads((tmp_path / "out" / "baxter_greet" / "dmp" / "manifest.json").read_text())
+    assert set(m["metrics"]["beyond_limits"]) == {"far"} and m["metrics"]["beyond_limits"]["far"]["excess_rad"] > 1
+    from pipeline.recording import chunks
+
+    assert "/stage_warnings" in chunks(tmp_path / "out" / "baxter_greet" / "dmp" / "dmp.rrd")

@@ -159,7 +159,8 @@ def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params
 
 def run(synthesis: Trajectory, alignment: Alignment, *, params: DmpParams, scenarios: tuple, space: str,
         robot: str | None = None, ctx=None):
-    """``robot`` is read by the recording only (the joints' limits drawn beside the rollouts)."""
+    """``robot``: in joint space, every rollout is held against its URDF position limits (a warning names the
+    rollouts and joints that leave them; playback judges speeds); the recording draws the limits."""
     t, ref = synthesis.time, synthesis.mean
     if params.encoding == "rbf":
         prim = Primitive.from_trajectory(t, ref, params)
@@ -190,4 +191,36 @@ def run(synthesis: Trajectory, alignment: Alignment, *, params: DmpParams, scena
         "dtw_to_each_demo": {n: float(dtw_distance(rep.x, a)) for n, a in zip(alignment.names, alignment.aligned)},
         "scenarios": per,
     }
+    beyond = _beyond_limits(rollouts, synthesis.channels, robot) if space == "joint" and robot else {}
+    metrics["beyond_limits"] = beyond
+    metrics["warnings"] = [f"rollout {name}: {b['joint']} leaves its position limits [{b['lower']:.2f}, "
+                           f"{b['upper']:.2f}] rad by {b['excess_rad']:.3f} rad at {b['t_s']:.2f} s"
+                           + (f" ({b['joints']} joints beyond)" if b["joints"] > 1 else "")
+                           for name, b in beyond.items()]
     return {"dmp": out}, metrics
+
+
+def _beyond_limits(rollouts, channels, robot) -> dict:
+    """Rollout -> its worst excursion beyond a joint's URDF position limits (channels that are joints)."""
+    from stages import robots
+
+    try:
+        lim = robots.joint_limits(robot)
+    except (KeyError, ValueError, FileNotFoundError):
+        return {}
+    idx = [(c, lim[name]) for c, name in enumerate(channels) if name in lim]
+    out = {}
+    for r in rollouts:
+        worst, n = None, 0
+        for c, jl in idx:
+            x = r.x[:, c]
+            over = np.maximum(x - jl.upper, jl.lower - x)
+            k = int(np.argmax(over))
+            if over[k] > 1e-9:
+                n += 1
+                if worst is None or over[k] > worst["excess_rad"]:
+                    worst = {"joint": channels[c], "excess_rad": float(over[k]), "t_s": float(r.time[k]),
+                             "lower": jl.lower, "upper": jl.upper}
+        if worst is not None:
+            out[r.name] = {**worst, "joints": n}
+    return out
