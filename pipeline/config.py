@@ -72,6 +72,14 @@ def load_toml(path: Path) -> tuple[dict[str, Any], str]:
         raise ConfigError(f"{path}: invalid TOML: {e}") from None
 
 
+def _tuples(v):
+    if isinstance(v, dict):
+        return {k: _tuples(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return tuple(_tuples(x) for x in v)
+    return v
+
+
 def validate(model: type, data: dict[str, Any], text: str, path: Path, context: dict | None = None):
     """Validate ``data`` against the pydantic ``model``, then ask the result for its ``problems()`` (what the
     keys say together) if it has such a method. Raise one ``ConfigError`` that lists every problem, each
@@ -79,7 +87,9 @@ def validate(model: type, data: dict[str, Any], text: str, path: Path, context: 
     from pydantic import ValidationError
 
     try:
-        config = model.model_validate(data, context=context)
+        # Strict: a TOML string is never read as a number, nor a boolean as an integer ("20", true); TOML arrays
+        # become tuples first (strict tuples take no lists).
+        config = model.model_validate(_tuples(data), context=context, strict=True)
     except ValidationError as e:
         found = [_describe(model, err) for err in e.errors()]
     else:

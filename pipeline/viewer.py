@@ -50,9 +50,9 @@ def _headless() -> tuple[list[str], dict]:
     if xvfb is None:
         raise InputError("no display and no xvfb-run to give the viewer one: install it (Debian: apt-get install "
                          "xvfb mesa-vulkan-drivers) or run where a display is set")
-    # Xvfb starts the pointer at the screen's centre: a screen twice the window keeps it off the views (a
-    # pointer over a view draws its hover tooltip into the screenshot).
-    return [xvfb, "-a", "-s", f"-screen 0 {2 * WINDOW[0] + 400}x{2 * WINDOW[1] + 400}x24"], env
+    # Xvfb starts the pointer at the screen's centre: a screen four times the window (which the viewer draws at
+    # twice its size here) keeps it off the views (a pointer over a view draws its hover tooltip into the shot).
+    return [xvfb, "-a", "-s", f"-screen 0 {4 * WINDOW[0] + 400}x{4 * WINDOW[1] + 400}x24"], env
 
 
 def screenshot(rrd: Path, png: Path, *, window=WINDOW, timeout: float = 240.0) -> float:

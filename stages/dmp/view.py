@@ -63,7 +63,8 @@ def record(rec: rr.RecordingStream, *, outputs, inputs, scenarios=(), robot=None
                                          r.name)
         if cart:
             p = xyz(r.x)
-            rec.log(f"/world/rollouts/{r.name}", rr.LineStrips3D([p], radii=UI(2.0), colors=[color], labels=[r.name]),
+            rec.log(f"/world/rollouts/{r.name}", rr.LineStrips3D([p], radii=UI(2.0), colors=[color], labels=[r.name],
+                                                                 show_labels=False),
                     static=True)
             rec.send_columns(f"/world/rollouts/{r.name}/now", indexes=[times],
                              columns=rr.Points3D.columns(positions=p, radii=np.full(len(p), UI(5.0))))

@@ -51,7 +51,7 @@ def record(rec: rr.RecordingStream, *, outputs, inputs=None, params=None, robot=
         xyz = _xyz(demos, d.values)
         if xyz is not None:
             rec.log(f"/world/demos/{d.name}/path", rr.LineStrips3D([xyz], colors=[palette(k)], radii=UI(1.5),
-                                                                   labels=[d.name]), static=True)
+                                                                   labels=[d.name], show_labels=False), static=True)
             rec.send_columns(f"/world/demos/{d.name}/now", indexes=[times],
                              columns=rr.Points3D.columns(positions=xyz, radii=np.full(len(xyz), UI(5.0))))
         if demos.kind == "skeleton":
