@@ -46,9 +46,9 @@ def _guard(fn):
         raise typer.Exit(EXIT_ERROR)
     except Exception as e:
         from contract.errors import ConfigError, InputError
-        from pipeline.runner import StageFailure
+        from pipeline.runner import OutputError, StageFailure
 
-        if isinstance(e, (InputError, ConfigError)):
+        if isinstance(e, (InputError, ConfigError, OutputError)):
             print(f"error: {e}", file=sys.stderr)
             raise typer.Exit(EXIT_BAD_INPUT)
         if isinstance(e, StageFailure):

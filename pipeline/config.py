@@ -65,7 +65,13 @@ def _match_depth(path: list[str], loc: list[str]) -> int:
 def load_toml(path: Path) -> tuple[dict[str, Any], str]:
     if not path.is_file():
         raise ConfigError(f"{path}: no such file (a dataset folder needs a dataset.toml)")
-    text = path.read_text(encoding="utf-8", errors="replace")
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise ConfigError(f"{path}:{line}: not UTF-8 (byte {data[e.start]:#04x} at offset {e.start}); TOML files are "
+                          f"UTF-8: save it as UTF-8") from None
     try:
         return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as e:

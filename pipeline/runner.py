@@ -150,10 +150,19 @@ def stage_key(pipeline: PipelineSpec, spec: StageSpec, ds: Dataset, input_hashes
 
 
 def _read_manifest(folder: Path) -> dict | None:
-    try:
-        return json.loads((folder / MANIFEST).read_text())
-    except (OSError, ValueError):
+    """The stage folder's manifest; None when there is none; ``{}`` when it cannot be a cache entry
+    (unreadable, not an object, or without its key, outputs and files)."""
+    path = folder / MANIFEST
+    if not path.exists():
         return None
+    try:
+        m = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    ok = (isinstance(m, dict) and isinstance(m.get("key"), str) and isinstance(m.get("files"), dict)
+          and isinstance(m.get("outputs"), dict)
+          and all(isinstance(o, dict) and isinstance(o.get("content_hash"), str) for o in m["outputs"].values()))
+    return m if ok else {}
 
 
 def _files_intact(folder: Path, manifest: dict) -> str:
@@ -240,6 +249,12 @@ class Runner:
         manifest = _read_manifest(folder)
         if manifest is None:
             return StageState(spec, key, "missing", "never run", None, key_parts=parts)
+        if not manifest:
+            return StageState(spec, key, "stale", "its manifest.json is unreadable or incomplete", None,
+                              key_parts=parts)
+        if set(manifest["outputs"]) != set(spec.outputs) or not manifest["files"]:
+            return StageState(spec, key, "stale", "its manifest.json does not list the stage's outputs and files",
+                              None, key_parts=parts)
         if manifest.get("key") != key:
             return StageState(spec, key, "stale", _why_stale(manifest, parts), manifest, key_parts=parts)
         broken = _files_intact(folder, manifest)
@@ -248,8 +263,11 @@ class Runner:
         return StageState(spec, key, "cached", "", manifest, key_parts=parts)
 
     def _adopt(self, state: StageState) -> None:
+        # The type comes from the graph, never from the file: whoever can write an outputs folder must not
+        # choose what ``lfd`` imports.
         for name, info in state.manifest["outputs"].items():
-            self.refs[name] = ArtifactRef(name, info["type"], info["content_hash"], self.out_dir / state.spec.name)
+            self.refs[name] = ArtifactRef(name, state.spec.outputs[name], info["content_hash"],
+                                          self.out_dir / state.spec.name)
 
     def status(self) -> list[StageState]:
         states = []
@@ -265,6 +283,60 @@ class Runner:
 
     # -- running ----------------------------------------------------------------------------------
     def run(self, *, only: str | None = None, force: bool = False) -> list[StageState]:
+        with self._locked():
+            return self._run(only=only, force=force)
+
+    def _locked(self):
+        """A lock on the folder OUT/<dataset> itself (flock on its descriptor: no lock file is left behind) for
+        the run: a second run of the same dataset waits (and says so) instead of racing it for the stage
+        folders. Taking it also clears what dead runs left."""
+        import contextlib
+        import fcntl
+
+        @contextlib.contextmanager
+        def held():
+            try:
+                self.out_dir.mkdir(parents=True, exist_ok=True)
+                fd = os.open(self.out_dir, os.O_RDONLY)
+            except OSError as e:
+                raise OutputError(f"{self.out_dir}: cannot create the output folder ({e.strerror})") from None
+            try:
+                free = shutil.disk_usage(self.out_dir).free
+                if free < MIN_FREE:  # the recording writer blocks on a full disk instead of failing
+                    raise OutputError(f"{self.out_dir}: only {free / 2**20:.1f} MiB free on its file system "
+                                      f"(at least {MIN_FREE / 2**20:.0f} MiB needed to write the stages' outputs)")
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    self._say(f"[yellow]wait[/]   another lfd run holds {self.out_dir}; waiting for it")
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                self._clear_leftovers()
+                yield
+            finally:
+                os.close(fd)  # releases the lock
+
+        return held()
+
+    def _clear_leftovers(self) -> None:
+        """Remove ``.<stage>.tmp-<pid>`` folders whose process is gone (a killed run's half-written stage)."""
+        for p in [*self.out_dir.glob(".*.tmp-*"), *self.out_dir.glob(".*.old-*")]:
+            try:
+                pid = int(p.name.rsplit("-", 1)[1])
+            except ValueError:
+                continue
+            alive = pid == os.getpid()
+            if not alive:
+                try:
+                    os.kill(pid, 0)
+                    alive = True
+                except ProcessLookupError:
+                    alive = False
+                except PermissionError:
+                    alive = True
+            if not alive:
+                shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
+
+    def _run(self, *, only: str | None = None, force: bool = False) -> list[StageState]:
         plan = self.pipeline.upstream(only) if only else self.pipeline.stages
         states = []
         for spec in plan:
@@ -360,6 +432,10 @@ class Runner:
                 final.rename(old)
             tmp.rename(final)
             shutil.rmtree(old, ignore_errors=True)
+        except OSError as e:  # a full or read-only folder: nothing half-written is kept, the folder is named
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise OutputError(f"{self.out_dir}: cannot write stage {spec.name}'s outputs "
+                              f"({e.strerror or e}{': ' + str(e.filename) if e.filename else ''})") from e
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -444,13 +520,27 @@ class Runner:
             "all_met": all(m is True for m in met),
             "unjudged": sum(m is None for m in met),
         }
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        _write_json_atomic(self.out_dir / "report.json", report)
         self.report = report
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            _write_json_atomic(self.out_dir / "report.json", report)
+        except OSError as e:
+            if all(st.status == "cached" for st in states):  # nothing new to keep: report without writing
+                self._say(f"[yellow]note[/]   {self.out_dir / 'report.json'} not written ({e.strerror}); "
+                          f"every stage was cached")
+                return
+            raise OutputError(f"{self.out_dir / 'report.json'}: cannot write it ({e.strerror})") from None
 
 
 #: The entity of a recording that holds the stage's warnings (the runner writes it; views leave it alone).
 WARNINGS = "/stage_warnings"
+
+
+MIN_FREE = 64 * 2**20  # bytes a run needs free where it writes (Baxter's playback recording is 49 MB)
+
+
+class OutputError(OSError):
+    """The outputs cannot be written (a read-only or full folder, ``--out`` naming a file): exit 2, naming it."""
 
 
 class StageFailure(RuntimeError):
@@ -483,4 +573,4 @@ def _write_json_atomic(path: Path, obj: Any) -> None:
         raise
 
 
-__all__ = ["Runner", "RunContext", "StageFailure", "load_dataset"]
+__all__ = ["OutputError", "Runner", "RunContext", "StageFailure", "load_dataset"]

@@ -117,6 +117,10 @@ def _vector(sc: Scenario, key: str, value, C: int, channels, where: tuple) -> np
     return v
 
 
+#: A rollout is at most this many samples (0.3 GB per rollout of 7 channels with velocity and acceleration).
+MAX_ROLLOUT_SAMPLES = 2_000_000
+
+
 def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params: DmpParams, index: int = 0):
     """The rollout of scenario ``sc`` (``scenarios[index]`` of the dataset, named in messages)."""
     where = ("scenarios", index)
@@ -129,6 +133,11 @@ def scenario_rollout(prim: Primitive, sc: Scenario, channels, space: str, params
     if sc.scale is not None:  # the whole movement scaled about its goal (the system is linear in x - g)
         x0 = g + scale * (x0 - g)
     tau = prim.tau / (sc.time_scale or 1.0)
+    n_out = tau * (1.0 + params.settle) * params.control_rate_hz
+    if n_out > MAX_ROLLOUT_SAMPLES:
+        raise ConfigError(f"key 'scenarios[{index}].time_scale' (scenario {sc.name}): {sc.time_scale:g} makes it last "
+                          f"{tau * (1.0 + params.settle):.4g} s, {n_out:.3g} samples at {params.control_rate_hz:g} Hz "
+                          f"(at most {MAX_ROLLOUT_SAMPLES:.0e}): slow it down less", key=(*where, "time_scale"))
     obstacles = []
     if sc.obstacle is not None:
         if space != "cartesian" or channels[:2] != ("x", "y"):

@@ -33,7 +33,7 @@ def decode_text(display: str, data: bytes) -> list[tuple[int, str]]:
     if not data.strip():
         raise InputError(f"{display}: the file is empty")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")  # a byte-order mark (Excel's "CSV UTF-8") is valid input
     except UnicodeDecodeError as e:
         line = data[: e.start].count(b"\n") + 1
         raise InputError(f"{display}, line {line}: not UTF-8 text (byte {e.start}); is this the right "
@@ -53,6 +53,12 @@ def numeric_table(display: str, rows: list[list[str]], linenos: list[int], colum
             raise InputError(f"{display}, line {ln}: expected {ncol} fields{what}, found {len(fields)}")
     if not rows:
         return np.empty((0, ncol))
+    if "_" in "".join(map("".join, rows)):  # Python's float() reads "1_0" as 10: no text format means that
+        for fields, ln in zip(rows, linenos):
+            for j, x in enumerate(fields):
+                if "_" in x:
+                    raise InputError(f"{display}, line {ln}, column {j + 1} ({columns[j]}): expected a number, "
+                                     f"found {x.strip()!r}")
     try:
         table = np.array(rows, dtype=np.float64)
     except ValueError:

@@ -131,6 +131,12 @@ def run(demos: Demonstrations, *, params: JointAnglesParams, space: str, robot: 
                           f"channels such as HandRight.x/y/z)", key=("robot",))
     side = params.arm
     fixed = dict(params.fixed)
+    lo, hi = bx.limits(side)
+    for j, v in fixed.items():
+        k = bx.JOINTS.index(j)
+        if not lo[k] <= v <= hi[k]:
+            raise ConfigError(f"key 'params.joint_angles.fixed.{j}': {v:g} rad is outside Baxter's {side}_{j} limits "
+                              f"[{lo[k]:.3f}, {hi[k]:.3f}] rad", key=("params", "joint_angles", "fixed", j))
     t0 = time.perf_counter()
     per, out_demos, per_metrics = [], [], []
     arm = bx.PyBulletArm()

@@ -1,0 +1,140 @@
+"""Hostile inputs and faults (issue 13's classes): every one is refused with exit 2 and one message naming the
+file and the line or key, or accepted correctly; nothing half-written stays; a tampered cache is recomputed,
+never trusted or imported from."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, write_dataset
+
+LASA = '''robot = "kuka_iiwa"
+space = "cartesian"
+[source]
+format = "lasa"
+shape = "Line"
+[params.bic_select]
+k_max = 3
+[params.gmm_gmr]
+n_components = 5
+'''
+
+
+@pytest.mark.parametrize("bad, where", [
+    ('[params.dtw_align]\nband = "0.1"\n', "params.dtw_align.band"),
+    ('[params.bic_select]\nk_min = true\n', "params.bic_select.k_min"),
+    ('[[scenarios]]\nname = "a"\nexpect = "success"\ntime_scale = 1e-9\n', "scenarios[0].time_scale"),
+    ('[[scenarios]]\nname = "a"\nexpect = "success"\ngoal = [nan, 0.0]\n', "scenarios[0].goal[0]"),
+])
+def test_a_bad_setting_is_exit_2_naming_its_key(tmp_path, run_lfd, bad, where):
+    toml = LASA.replace("[params.bic_select]\nk_max = 3\n", "") if "bic_select" in bad else LASA
+    folder = write_dataset(tmp_path / "d", toml + bad)
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out")
+    assert code == 2, err
+    assert "Traceback" not in err and "dataset.toml:" in err and where.split("[")[0].split(".")[-1] in err
+
+
+def test_a_toml_that_is_not_utf8_names_its_line(tmp_path, run_lfd):
+    folder = tmp_path / "d"
+    folder.mkdir()
+    (folder / "dataset.toml").write_bytes(LASA.encode() + b"# caf\xe9\n")
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out")
+    assert code == 2 and "dataset.toml:10: not UTF-8" in err, err
+
+
+def test_numbers_with_underscores_are_refused_and_a_bom_is_read(tmp_path, run_lfd):
+    from stages.ingest.tables import decode_text, numeric_table
+
+    with pytest.raises(Exception, match=r"line 2, column 2 \(y\): expected a number, found '1_0'"):
+        numeric_table("f.csv", [["0.1", "2"], ["0.2", "1_0"]], [1, 2], ["x", "y"])
+    assert decode_text("f.csv", "\ufeffa,b\n1,2\n".encode()) == [(1, "a,b"), (2, "1,2")]
+
+
+def _lasa_run(tmp_path, run_lfd):
+    folder = write_dataset(tmp_path / "d", LASA)
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "dmp")
+    assert code == 0, err
+    return folder, tmp_path / "out" / "d"
+
+
+def test_a_tampered_manifest_is_recomputed_and_its_types_never_imported(tmp_path, run_lfd):
+    folder, out = _lasa_run(tmp_path, run_lfd)
+    (out / "dmp" / "manifest.json").write_text("[]")
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "dmp")
+    assert code == 0 and "dmp (its manifest.json is unreadable or incomplete)" in err, err
+    m = json.loads((out / "gmm_gmr" / "manifest.json").read_text())
+    for o in m["outputs"].values():
+        o["type"] = "antigravity:fly"  # importing it would be a bug (and a way in)
+    (out / "gmm_gmr" / "manifest.json").write_text(json.dumps(m))
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "dmp", "--force")
+    assert code == 0 and "antigravity" not in err, err
+
+
+def test_leftovers_of_a_killed_run_are_removed(tmp_path, run_lfd):
+    folder, out = _lasa_run(tmp_path, run_lfd)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    (out / f".dmp.tmp-{dead}").mkdir()
+    (out / f".dmp.tmp-{dead}" / "half.npz").write_bytes(b"\0" * 10)
+    (out / f".ingest.old-{dead}").mkdir()
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "dmp")
+    assert code == 0, err
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_out_naming_a_file_is_exit_2(tmp_path, run_lfd):
+    folder = write_dataset(tmp_path / "d", LASA)
+    (tmp_path / "afile").write_text("x")
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "afile")
+    assert code == 2 and "Traceback" not in err and "afile" in err, err
+
+
+def test_two_runs_of_one_dataset_wait_for_each_other(tmp_path):
+    folder = write_dataset(tmp_path / "d", LASA)
+    lfd = str(Path(sys.executable).with_name("lfd"))
+    cmd = [lfd, "run", str(folder), "--out", str(tmp_path / "out"), "--only", "dmp"]
+    a = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    b = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    ea, eb = a.communicate(timeout=300)[1], b.communicate(timeout=300)[1]
+    assert a.returncode == 0 and b.returncode == 0, ea + eb
+    # one computed every stage; the other waited, then found them cached
+    assert ("waiting for it" in ea + eb) or ("cached" in ea and "cached" in eb) or "cached" in ea + eb
+    out = tmp_path / "out" / "d"
+    assert all((out / s / "manifest.json").exists() for s in ("ingest", "dtw_align", "dmp"))
+    assert not [p for p in out.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+
+
+def test_a_cached_run_on_a_folder_it_cannot_write_still_reports(tmp_path, run_lfd, monkeypatch):
+    from pipeline import runner as rn
+    from stages.graph import PIPELINE
+
+    folder, out = _lasa_run(tmp_path, run_lfd)
+    real = rn._write_json_atomic
+
+    def read_only(path, obj):
+        if Path(path).name == "report.json":
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path, obj)
+
+    monkeypatch.setattr(rn, "_write_json_atomic", read_only)
+    r = rn.Runner(PIPELINE, folder, tmp_path / "out")
+    states = r.run(only="dmp")
+    assert all(s.status == "cached" for s in states) and r.report["dataset"] == "d"
+    r2 = rn.Runner(PIPELINE, folder, tmp_path / "out")
+    with pytest.raises(rn.OutputError, match="report.json: cannot write it"):
+        r2.run(only="dmp", force=True)
+    assert os.path.exists(out / "dmp" / "manifest.json")
+
+
+def test_a_held_joint_beyond_its_limits_is_exit_2(tmp_path, run_lfd):
+    demo = ROOT / "datasets" / "baxter_obstacle" / "demo_1.csv"
+    toml = (f'robot = "baxter"\nspace = "joint"\n[source]\nformat = "kinect_csv"\nfiles = ["{demo}"]\n'
+            'allow_outside = true\n[params.joint_angles]\nfixed = { w2 = 100.0 }\n')
+    folder = write_dataset(tmp_path / "d", toml)
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out")
+    assert code == 2 and "dataset.toml:8: key 'params.joint_angles.fixed.w2'" in err and "limits" in err, err
