@@ -75,7 +75,7 @@ CASES = {
                                {"a.txt": "".join(f"Time: {t}  q values: [0, 0, 0, 0, 0, 0, {k}]\n"
                                                  for k, t in enumerate([1.0, 1.003, 1.006, 1.004, 1.009]))},
                                r"a\.txt, line 4: time runs backwards \(1\.004000 s after 1\.006000 s\)"),
-    "two samples at one time": (joint("baxter_csv", "a.csv"), {"a.csv": BAXTER_HEAD + "0,1,2\n0.01,1,2\n0.01,1,3\n"},
+    "two samples at one time": (joint("baxter_csv", "a.csv"), {"a.csv": BAXTER_HEAD + "0,0.1,0.2\n0.01,0.1,0.2\n0.01,0.1,0.3\n"},
                                 r"a\.csv, line 4: time does not increase"),
     "bad tracking state": (joint("kinect_csv", "a.csv"), {"a.csv": KINECT_OK.replace(",2,", ",7,", 1)},
                            r"a\.csv, line 1, column 5 \(SpineBase trackingState\): expected 0, 1 or 2, found '7'"),
@@ -149,11 +149,11 @@ def test_bad_input_exit_2_clear_message_nothing_cached(tmp_path, case):
 
 def test_failed_rerun_keeps_the_good_cache_entry(tmp_path):
     """A good run, then the input breaks: exit 2, and the cached entry is untouched (not half-replaced)."""
-    folder = write_dataset(tmp_path / "d", joint("baxter_csv", "a.csv"), {"a.csv": BAXTER_HEAD + "0,1,2\n0.01,1,3\n"})
+    folder = write_dataset(tmp_path / "d", joint("baxter_csv", "a.csv"), {"a.csv": BAXTER_HEAD + "0,0.1,0.2\n0.01,0.1,0.3\n"})
     out = tmp_path / "out"
     assert invoke(folder, out)[0] == 0
     manifest = (out / "d" / "ingest" / "manifest.json").read_bytes()
-    (folder / "a.csv").write_text(BAXTER_HEAD + "0,1,2\n0.01,1,x\n")
+    (folder / "a.csv").write_text(BAXTER_HEAD + "0,0.1,0.2\n0.01,0.1,x\n")
     code, err = invoke(folder, out)
     assert code == 2 and "a.csv, line 3, column 3 (left_s1)" in err
     assert (out / "d" / "ingest" / "manifest.json").read_bytes() == manifest
@@ -194,7 +194,7 @@ def test_joint_data_of_another_robot_is_bad_input(tmp_path):
 
 def test_more_components_than_samples_is_bad_input(tmp_path):
     toml = joint("baxter_csv", "a.csv") + "[params.gmm_gmr]\nn_components = 20\n"
-    folder = write_dataset(tmp_path / "d", toml, {"a.csv": BAXTER_HEAD + "".join(f"{k * 0.01},{k},{k * 2}\n" for k in range(5))})
+    folder = write_dataset(tmp_path / "d", toml, {"a.csv": BAXTER_HEAD + "".join(f"{k * 0.01},{k * 0.1},{k * 0.2}\n" for k in range(5))})
     code, err = invoke(folder, tmp_path / "out")
     assert code == 2
     assert "gmm_gmr: 20 components (params.gmm_gmr.n_components) need at least 20 samples; the aligned demos have 5" in err

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import ROOT, write_dataset
 
@@ -138,3 +139,34 @@ def test_a_held_joint_beyond_its_limits_is_exit_2(tmp_path, run_lfd):
     folder = write_dataset(tmp_path / "d", toml)
     code, _, err = run_lfd("run", folder, "--out", tmp_path / "out")
     assert code == 2 and "dataset.toml:8: key 'params.joint_angles.fixed.w2'" in err and "limits" in err, err
+
+
+def _kinect_seconds(tmp_path):
+    """A real generated capture whose timestamps were written in seconds instead of 100 ns ticks."""
+    lines = (ROOT / "datasets" / "baxter_obstacle" / "demo_1.csv").read_text().splitlines()
+    out = []
+    for ln in lines:
+        f = ln.split(",")
+        f[0] = repr(int(f[0]) * 1e-7)  # seconds, read as ticks: 10^7 times too fast
+        out.append(",".join(f))
+    return "\n".join(out) + "\n"
+
+
+def test_implausible_recordings_are_refused_naming_file_and_line(tmp_path, run_lfd):
+    head = 'robot = "baxter"\nspace = "joint"\n[source]\nformat = "kinect_csv"\nfiles = ["a.csv"]\n'
+    folder = write_dataset(tmp_path / "k", head, {"a.csv": _kinect_seconds(tmp_path)})
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "ingest")
+    assert code == 2 and "a.csv" in err and "not a recording rate" in err and "100 ns ticks" in err, err
+
+    import re
+
+    from conftest import shared
+
+    shake = shared("kuka_iiwa14", "handguiding", "shake.txt").read_text().splitlines()
+    k = 10  # the iiwa's angles written in degrees on one line: its joints x 57.3
+    vals = [float(x) for x in re.search(r"\[(.*)\]", shake[k]).group(1).split(",")]
+    shake[k] = re.sub(r"\[.*\]", "[" + ", ".join(f"{np.degrees(x):.5f}" for x in vals) + "]", shake[k])
+    folder = write_dataset(tmp_path / "deg", 'robot = "kuka_iiwa"\nspace = "joint"\n[source]\nformat = "kuka_fri"\n'
+                           'files = ["shake.txt"]\n', {"shake.txt": "\n".join(shake) + "\n"})
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "ingest")
+    assert code == 2 and f"shake.txt, line {k + 1}" in err and "degrees" in err, err

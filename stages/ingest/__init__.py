@@ -12,7 +12,7 @@ from contract.context import track
 from contract.errors import InputError
 from contract.sources import SourceFiles
 from stages.ingest import readers
-from stages.ingest.normalise import normalise
+from stages.ingest.normalise import normalise, plausible
 from stages.schema import SKELETON_FORMATS, IngestParams, Source
 from stages.types import Demonstrations
 
@@ -67,6 +67,8 @@ def run(files: SourceFiles, *, params: IngestParams, source: Source, space: str,
         if r.channels != first.channels:
             raise InputError(f"{r.source}: channels {list(r.channels)} differ from {first.source}'s "
                              f"{list(first.channels)}; name the channels to keep with the dataset key 'channels'")
+    for r in raws:
+        plausible(r, robot)
     demos = tuple(normalise(r, params) for r in track(ctx, raws, "normalising demos"))
     out = Demonstrations(kind=first.kind, channels=first.channels, units=first.units, demos=demos,
                          joints=first.joints)

@@ -19,6 +19,43 @@ from stages.ingest.tables import RawDemo
 from stages.schema import IngestParams
 from stages.types import INFERRED, NOT_TRACKED, TRACKED, Demo
 
+#: A demonstration is sampled between these rates: a 1 kHz FRI log and a Kinect's 30 Hz are in, timestamps read
+#: in the wrong unit (seconds as 100 ns ticks: 300 MHz) are out.
+MIN_RATE_HZ, MAX_RATE_HZ = 0.05, 100_000.0
+#: Positions (m) farther than this from the sensor's or the robot's origin are not a demonstration.
+MAX_POSITION_M = 50.0
+#: Joint values beyond the robot's limits by more than this (rad) are another unit (degrees) or another robot.
+JOINT_MARGIN_RAD = 1.0
+
+
+def plausible(raw: RawDemo, robot: str) -> None:
+    """Refuse values no demonstration has, naming the file, the line or record and the channel: joint angles
+    far beyond the robot's limits (degrees read as radians), positions tens of metres away (mm read as m)."""
+    v = np.asarray(raw.values, dtype=float)
+    if raw.kind == "joint":
+        from stages.robots import joint_limits
+
+        lim = joint_limits(robot)
+        for c, name in enumerate(raw.channels):
+            if name not in lim:
+                continue
+            lo, hi = lim[name].lower, lim[name].upper
+            over = np.maximum(v[:, c] - hi, lo - v[:, c])
+            i = int(np.argmax(over))
+            if over[i] > JOINT_MARGIN_RAD:
+                raise InputError(f"{raw.source}, {raw.record_label} {raw.records[i]}: {name} = {v[i, c]:g} rad, "
+                                 f"{over[i]:.2f} rad beyond {robot}'s limits [{lo:.3f}, {hi:.3f}]: degrees, or "
+                                 f"another robot's joint?")
+    else:
+        for c, (name, unit) in enumerate(zip(raw.channels, raw.units)):
+            if unit != "m":
+                continue
+            i = int(np.argmax(np.abs(v[:, c])))
+            if abs(v[i, c]) > MAX_POSITION_M:
+                raise InputError(f"{raw.source}, {raw.record_label} {raw.records[i]}: {name} = {v[i, c]:g} m, "
+                                 f"farther than {MAX_POSITION_M:g} m from the origin: not a demonstration "
+                                 f"(millimetres read as metres? the source's unit key)")
+
 
 def normalise(raw: RawDemo, params: IngestParams) -> Demo:
     t, v, rec = np.asarray(raw.time, float), np.asarray(raw.values, float), np.asarray(raw.records)
@@ -34,6 +71,10 @@ def normalise(raw: RawDemo, params: IngestParams) -> Demo:
         raise InputError(f"{where(i)}: time runs backwards ({t[i]:.6f} s after {t[i - 1]:.6f} s)")
     positive = dt[dt > 0]
     median = float(np.median(positive)) if positive.size else 0.0
+    if median > 0 and not MIN_RATE_HZ <= 1.0 / median <= MAX_RATE_HZ:
+        raise InputError(f"{raw.source}: samples {median:.3g} s apart ({1.0 / median:.3g} Hz), not a recording rate "
+                         f"({MIN_RATE_HZ:g} Hz .. {MAX_RATE_HZ:g} Hz): are the times in another unit? (Kinect v2 "
+                         f"times are 100 ns ticks; a time column in ms or s must be declared as such)")
 
     same = np.all(v[1:] == v[:-1], axis=1)
     if tr is not None:
