@@ -170,3 +170,28 @@ def test_implausible_recordings_are_refused_naming_file_and_line(tmp_path, run_l
                            'files = ["shake.txt"]\n', {"shake.txt": "\n".join(shake) + "\n"})
     code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "ingest")
     assert code == 2 and f"shake.txt, line {k + 1}" in err and "degrees" in err, err
+
+
+@pytest.mark.parametrize("cut", [1, 10, 100])
+def test_a_truncated_mcap_is_exit_2_naming_the_file(tmp_path, run_lfd, cut):
+    import io
+
+    from stages.ingest import mcap_io
+
+    buf = io.BytesIO()
+    t = np.arange(50) * 0.01
+    mcap_io.write_mcap(buf, "/joint_states", mcap_io.JOINT_STATE, t, np.c_[0.5 * np.sin(t), 0.5 * np.cos(t)],
+                       names=["left_s0", "left_s1"])
+    toml = 'robot = "baxter"\nspace = "joint"\n[source]\nformat = "mcap"\nfiles = ["a.mcap"]\ntopic = "/joint_states"\n'
+    folder = write_dataset(tmp_path / "d", toml, {"a.mcap": buf.getvalue()[:-cut]})
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "ingest")
+    assert code == 2 and "a.mcap: truncated or corrupt MCAP" in err and "Traceback" not in err, err
+    assert not (tmp_path / "out" / "d" / "ingest").exists()
+
+
+def test_two_files_with_one_stem_are_both_named(tmp_path, run_lfd):
+    rows = "time,x,y\n" + "".join(f"{k * 0.01},{k * 0.01},{k * 0.02}\n" for k in range(6))
+    toml = 'robot = "kuka_iiwa"\nspace = "cartesian"\n[source]\nformat = "csv"\nfiles = ["s*/d.csv"]\n'
+    folder = write_dataset(tmp_path / "d", toml, {"s1/d.csv": rows, "s2/d.csv": rows})
+    code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "ingest")
+    assert code == 2 and "s1/d.csv and" in err and "s2/d.csv: both give the demo name 'd'" in err, err

@@ -27,7 +27,9 @@ def read_demos(files: SourceFiles, source: Source, space: str, channels: tuple[s
     names = [d.name for d in out]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
-        raise InputError(f"source.files: several files give demo name(s) {dup}; file stems must be unique")
+        clash = [d.source for d in out if d.name == dup[0]]
+        raise InputError(f"{clash[0]} and {clash[1]}: both give the demo name '{dup[0]}' (a demo is named by its "
+                         f"file's stem, and names must be unique): rename one, or narrow source.files")
     return out
 
 

@@ -8,6 +8,7 @@ corrupt file is an error naming the message where it broke, never a silently sho
 from __future__ import annotations
 
 import io
+import struct
 from typing import Sequence
 
 import numpy as np
@@ -106,9 +107,12 @@ def read_mcap(display: str, name: str, data: bytes, topic: str, channels: Sequen
             records.append(k + 1)
     except InputError:
         raise
-    except (McapError, EOFError, ValueError, KeyError, IndexError) as e:
+    except (McapError, EOFError, ValueError, KeyError, IndexError, struct.error) as e:
         raise InputError(f"{display}: truncated or corrupt MCAP after {count} record(s) read: "
                          f"{type(e).__name__}: {e}") from None
+    except (AttributeError, TypeError) as e:  # a message that does not decode to what its schema names
+        raise InputError(f"{display}: message {count} on '{topic}' does not match its schema {schema_name}: "
+                         f"{e}") from None
     except Exception as e:  # zstd / lz4 decompression errors have library-specific types
         if type(e).__module__.split(".")[0] in ("zstandard", "lz4", "_zstd"):
             raise InputError(f"{display}: corrupt compressed chunk after {count} record(s): {e}") from None
