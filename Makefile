@@ -1,5 +1,6 @@
 # Two commands do all set-up: `make all` and `make test`. The virtual environment is built from
 # requirements.lock (fully pinned) the first time it is needed, and again when the lock changes.
+SHELL   := /bin/bash
 PYTHON  ?= python3.11
 VENV    ?= .venv
 DATASET ?= datasets/lasa_sine
@@ -7,7 +8,7 @@ OUT     ?= outputs
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.lfd-installed
 
-.PHONY: all run test bench status view lock clean lasa-all pictures
+.PHONY: all run test bench status view lock clean lasa-all pictures lock-datasets verify
 
 all: run
 
@@ -36,6 +37,17 @@ bench: $(STAMP)
 # All 30 LASA handwriting shapes, one dataset folder each, in one process.
 lasa-all: $(STAMP)
 	$(BIN)/lfd run datasets/lasa/*/ --out $(OUT)
+
+# Every shipped dataset's lfd.lock (after a change that moves any stage's key or outputs), and their check:
+# each recomputed from nothing and compared bit for bit (what .ci/run does after the tests).
+SHIPPED := $(wildcard datasets/*/dataset.toml) $(wildcard datasets/lasa/*/dataset.toml)
+lock-datasets: $(STAMP)
+	@for d in $(dir $(SHIPPED)); do $(BIN)/lfd lock $$d --out $(OUT) 2>&1 | tail -1; \
+	  test $${PIPESTATUS[0]} -eq 0 || exit 1; done
+
+verify: $(STAMP)
+	@for d in $(dir $(SHIPPED)); do $(BIN)/lfd verify $$d --out $(OUT) 2>&1 | tail -3; \
+	  test $${PIPESTATUS[0]} -eq 0 || exit 1; done
 
 # The README's pictures, rendered by `lfd preview` (headless: needs xvfb-run and mesa-vulkan-drivers here).
 pictures: $(STAMP)

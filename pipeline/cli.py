@@ -218,6 +218,49 @@ def preview(
     _guard(go)
 
 
+@app.command()
+def lock(
+    dataset: Path = typer.Argument(..., help="dataset folder holding dataset.toml"),
+    out: Path = typer.Option(Path("outputs"), "--out", help="output root (cached stages are reused)"),
+):
+    """Run DATASET (cached stages reused) and write DATASET/lfd.lock: each stage's key and the content hashes
+    of its outputs and recordings, for `lfd verify`."""
+
+    def go(console):
+        from pipeline import lock as lk
+
+        r = _runner(dataset, out, None, console)
+        states = r.run()
+        path = lk.write(dataset, lk.entries(r, states))
+        print(f"wrote {path} ({len(states)} stages)", file=sys.stderr)
+
+    _guard(go)
+
+
+@app.command()
+def verify(
+    dataset: Path = typer.Argument(..., help="dataset folder holding dataset.toml and lfd.lock"),
+    out: Path = typer.Option(Path("outputs"), "--out", help="output root holding the locked outputs, if it still "
+                             "does (for the first differing array and index)"),
+):
+    """Recompute DATASET from nothing in a temporary folder and compare every stage's outputs with its
+    lfd.lock: exit 0 when all are identical, 3 listing each stage, output, array and first index that differ."""
+
+    def go(console):
+        from pipeline import lock as lk
+        from pipeline.graph import import_object
+
+        problems, seconds = lk.verify(import_object(GRAPH), dataset, locked_out=out)
+        for p in problems:
+            print(f"differs: {p}" if not p.startswith("note:") else p, file=sys.stderr)
+        if any(not p.startswith("note:") for p in problems):
+            print(f"{dataset}: not reproduced ({seconds:.1f} s)", file=sys.stderr)
+            raise typer.Exit(EXIT_EXPECT_MISSED)
+        print(f"{dataset}: every stage reproduced bit for bit ({seconds:.1f} s)", file=sys.stderr)
+
+    _guard(go)
+
+
 def main() -> None:
     app()
 

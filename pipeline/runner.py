@@ -450,7 +450,10 @@ class Runner:
 
         # One explicit stream per output file; never the global recording. Properties off: they carry
         # the wall-clock start time, which would make every file differ for the same content.
-        rec = rr.RecordingStream(self.pipeline.app_id, recording_id=self.recording_id, send_properties=False)
+        # The batcher cuts chunks by size only (its default also cuts every 200 ms of wall time, so the same
+        # content came out in different chunks from run to run).
+        rec = rr.RecordingStream(self.pipeline.app_id, recording_id=self.recording_id, send_properties=False,
+                                 batcher_config=rr.ChunkBatcherConfig(flush_tick=1e6))
         # Strict: a view that logs something Rerun refuses fails the stage (otherwise it is a warning and a
         # silently missing entity in the file).
         strict = rr.strict_mode()

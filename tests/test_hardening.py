@@ -195,3 +195,22 @@ def test_two_files_with_one_stem_are_both_named(tmp_path, run_lfd):
     folder = write_dataset(tmp_path / "d", toml, {"s1/d.csv": rows, "s2/d.csv": rows})
     code, _, err = run_lfd("run", folder, "--out", tmp_path / "out", "--only", "ingest")
     assert code == 2 and "s1/d.csv and" in err and "s2/d.csv: both give the demo name 'd'" in err, err
+
+
+def test_one_and_two_threads_give_the_same_bits(tmp_path, run_lfd):
+    """Every stage's outputs (arrays and recordings by content) are identical with --jobs 1 and --jobs 2."""
+    from pipeline.recording import content_hash
+
+    folder = ROOT / "datasets" / "baxter_obstacle"
+    hashes = []
+    for jobs in ("1", "2"):
+        out = tmp_path / f"j{jobs}"
+        code, _, err = run_lfd("run", folder, "--out", out, "--jobs", jobs, "--only", "dmp")
+        assert code == 0, err
+        per = {}
+        for m in sorted((out / "baxter_obstacle").glob("*/manifest.json")):
+            man = json.loads(m.read_text())
+            per[m.parent.name] = ({k: v["content_hash"] for k, v in man["outputs"].items()},
+                                  [content_hash(p) for p in sorted(m.parent.glob("*.rrd"))])
+        hashes.append(per)
+    assert hashes[0] == hashes[1]

@@ -216,7 +216,7 @@ def run(dmp: DmpResult, *, params: PlaybackParams, scenarios: tuple, space: str,
                      "placement": None if place is None else {
                          "origin": place.origin.tolist(), "ex": place.ex.tolist(), "ey": place.ey.tolist(),
                          "n": place.n.tolist(), "size": list(place.size), "scale": place.scale},
-                     "tip_link": tip_link, "tool": tool, "seconds": m.seconds,
+                     "tip_link": tip_link, "tool": tool,  # no wall times in an artifact: its hash must not vary
                      "self_collision_pairs_off": [list(p) for p in ignored]})
         if search is not None and not search["cleared"]:
             warnings.append(f"scenario {sc.name}: no amplitude up to {params.max_amplitude:g} clears every obstacle "
