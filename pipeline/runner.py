@@ -458,8 +458,12 @@ class Runner:
         # silently missing entity in the file).
         strict = rr.strict_mode()
         rr.set_strict_mode(True)
+        # Rerun keeps the time a view set (set_time) per thread, not per stream: without a reset, the timelines
+        # of the stage recorded before (bic_select's "K") end up on this stage's data.
+        rec.reset_time()
         try:
             blueprint = import_object(spec.record)(rec, outputs=outputs, inputs=inputs, params=params, **parts)
+            rec.reset_time()
         except Exception as e:
             raise StageFailure(spec.name, RuntimeError(f"its recording: {type(e).__name__}: {e}")) from e
         finally:

@@ -56,3 +56,17 @@ def test_first_difference_names_array_and_index(tmp_path):
     assert _first_difference(tmp_path / "a.npz", tmp_path / "b.npz").startswith("array x, first at index (2, 1)")
     np.savez(tmp_path / "c.npz", x=a, n=np.array([np.nan]))
     assert "equal" in _first_difference(tmp_path / "a.npz", tmp_path / "c.npz")  # NaN equals NaN here
+
+
+def test_a_recording_does_not_depend_on_which_stages_ran_before_it_in_the_process(tmp_path, run_lfd):
+    """Rerun keeps set_time per thread: bic_select's "K" timeline once leaked onto the stages recorded after it
+    in the same process, so a run split in two gave other recordings than one run."""
+    from pipeline.recording import content_hash
+
+    folder = write_dataset(tmp_path / "d", LASA)
+    assert run_lfd("run", folder, "--out", tmp_path / "one")[0] == 0
+    assert run_lfd("run", folder, "--out", tmp_path / "two", "--only", "bic_select")[0] == 0
+    assert run_lfd("run", folder, "--out", tmp_path / "two")[0] == 0
+    for stage in ("gmm_gmr", "dmp", "playback"):
+        a = content_hash(tmp_path / "one" / "d" / stage / f"{stage}.rrd")
+        assert a == content_hash(tmp_path / "two" / "d" / stage / f"{stage}.rrd"), stage
