@@ -8,7 +8,7 @@ OUT     ?= outputs
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.lfd-installed
 
-.PHONY: all run test bench status view lock clean lasa-all pictures lock-datasets verify
+.PHONY: all run test bench status view lock clean lasa-all pictures lock-datasets verify fuzz
 
 all: run
 
@@ -30,6 +30,11 @@ view: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
+
+# The fuzzers at 10,000 examples each (make test runs 25): every reader's files mutated byte-wise, dataset.toml
+# with one hostile key.
+fuzz: $(STAMP)
+	FUZZ_EXAMPLES=10000 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_fuzz_readers.py tests/test_fuzz_config.py
 
 bench: $(STAMP)
 	$(BIN)/python -m bench --out $(OUT)/bench

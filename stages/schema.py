@@ -163,7 +163,10 @@ Source = Annotated[Union[LasaSource, KinectCsvSource, NtuSkeletonSource, BaxterC
 SKELETON_FORMATS = ("kinect_csv", "ntu_skeleton")
 
 
-Vec3 = tuple[float, float, float]
+#: A position (m) or joint value (rad) a stage computes with: finite (the model refuses NaN and inf) and within
+#: a kilometre or a thousand radians, so that no sum or square of them overflows (a goal of 1e308 did).
+Coord = Annotated[float, Field(ge=-1e3, le=1e3)]
+Vec3 = tuple[Coord, Coord, Coord]
 
 
 class Plane(_Model):
@@ -176,7 +179,7 @@ class Plane(_Model):
     origin: Vec3
     normal: Vec3 = (0.0, 0.0, 1.0)
     x_axis: Vec3 = (1.0, 0.0, 0.0)
-    size: tuple[float, float] = Field((0.297, 0.210), description="the sheet's width and height (m)")
+    size: tuple[Coord, Coord] = Field((0.297, 0.210), description="the sheet's width and height (m)")
     scale: Union[Literal["fit"], Annotated[float, Field(gt=0, le=1000)]] = 1.0
     margin: float = Field(0.01, ge=0, description="kept free at the sheet's edges with scale = \"fit\" (m)")
 
@@ -227,9 +230,9 @@ class Obstacle(_Model):
     (``size``, full edge lengths), centred at ``center`` (2 or 3 values, one per Cartesian channel)."""
 
     kind: Literal["point", "sphere", "box"]
-    center: tuple[float, ...] = Field(min_length=2, max_length=3)
+    center: tuple[Coord, ...] = Field(min_length=2, max_length=3)
     radius: Optional[float] = Field(None, ge=0)
-    size: Optional[tuple[float, ...]] = Field(None, min_length=2, max_length=3)
+    size: Optional[tuple[Coord, ...]] = Field(None, min_length=2, max_length=3)
 
     @model_validator(mode="after")
     def _shape(self):
@@ -259,9 +262,9 @@ class Scenario(_Model):
     name: str = Field(pattern=r"^[A-Za-z0-9_\-]+$")
     description: str = ""
     expect: Literal["success", "failure"]
-    start: Optional[tuple[float, ...]] = None
-    goal: Optional[tuple[float, ...]] = None
-    offset: Optional[tuple[float, ...]] = None
+    start: Optional[tuple[Coord, ...]] = None
+    goal: Optional[tuple[Coord, ...]] = None
+    offset: Optional[tuple[Coord, ...]] = None
     scale: Optional[float] = Field(None, gt=0, le=100)
     time_scale: Optional[float] = Field(None, gt=0, le=100)
     obstacle: Optional[Obstacle] = None

@@ -31,6 +31,8 @@ n_components = 5
     ('[params.bic_select]\nk_min = true\n', "params.bic_select.k_min"),
     ('[[scenarios]]\nname = "a"\nexpect = "success"\ntime_scale = 1e-9\n', "scenarios[0].time_scale"),
     ('[[scenarios]]\nname = "a"\nexpect = "success"\ngoal = [nan, 0.0]\n', "scenarios[0].goal[0]"),
+    # found by tests/test_fuzz_config.py: a goal of 1e308 overflowed into NaN and crashed the JSON writer
+    ('[[scenarios]]\nname = "a"\nexpect = "success"\ngoal = [1e308, 1e308]\n', "scenarios[0].goal[0]"),
 ])
 def test_a_bad_setting_is_exit_2_naming_its_key(tmp_path, run_lfd, bad, where):
     toml = LASA.replace("[params.bic_select]\nk_max = 3\n", "") if "bic_select" in bad else LASA

@@ -107,7 +107,7 @@ def read_mcap(display: str, name: str, data: bytes, topic: str, channels: Sequen
             records.append(k + 1)
     except InputError:
         raise
-    except (McapError, EOFError, ValueError, KeyError, IndexError, struct.error) as e:
+    except (McapError, EOFError, ValueError, KeyError, IndexError, struct.error, OverflowError, MemoryError) as e:
         raise InputError(f"{display}: truncated or corrupt MCAP after {count} record(s) read: "
                          f"{type(e).__name__}: {e}") from None
     except (AttributeError, TypeError) as e:  # a message that does not decode to what its schema names

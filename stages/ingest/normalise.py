@@ -32,6 +32,8 @@ def plausible(raw: RawDemo, robot: str) -> None:
     """Refuse values no demonstration has, naming the file, the line or record and the channel: joint angles
     far beyond the robot's limits (degrees read as radians), positions tens of metres away (mm read as m)."""
     v = np.asarray(raw.values, dtype=float)
+    if not v.size:  # nothing to judge: normalise refuses a demo without samples
+        return
     if raw.kind == "joint":
         from stages.robots import joint_limits
 
