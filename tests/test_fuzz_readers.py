@@ -56,13 +56,35 @@ def _fri() -> bytes:
     return b"".join(lines[:60])
 
 
+def _ntu() -> bytes:
+    from test_ingest_real import ntu_text
+
+    t = np.arange(30)
+    frames = [[("7", np.c_[np.linspace(-0.5, 0.5, 25), np.full(25, 0.1 * np.sin(k / 5)), np.full(25, 2.5)],
+                np.full(25, 2))] for k in t]
+    return ntu_text(frames).encode()
+
+
+def _mat() -> bytes:
+    from scipy.io import savemat
+
+    buf = io.BytesIO()
+    t = np.arange(40) * 0.01
+    savemat(buf, {"demos": np.array([np.c_[0.01 * t, 0.02 * t, -0.01 * t], np.c_[0.02 * t, 0.01 * t, 0.0 * t]],
+                                    dtype=object)})
+    return buf.getvalue()
+
+
 FORMATS = {  # format: (robot, space, file name, valid bytes)
     "kinect_csv": ("baxter", "joint", "a.csv", _kinect),
     "mcap": ("baxter", "joint", "a.mcap", _mcap),
     "baxter_csv": ("baxter", "joint", "a.csv", _baxter),
     "csv": ("kuka_iiwa", "cartesian", "a.csv", _csv),
     "kuka_fri": ("kuka_iiwa", "joint", "a.txt", _fri),
+    "ntu_skeleton": ("kuka_iiwa", "cartesian", "a.skeleton", _ntu),
+    "mat": ("kuka_iiwa", "cartesian", "a.mat", _mat),
 }
+EXTRA = {"mcap": {"topic": "/joint_states"}, "mat": {"demos": "demos{}", "rate_hz": 100.0}}
 _VALID = {}
 
 
@@ -95,7 +117,7 @@ def mutated(draw, data: bytes) -> bytes:
 
 def _read(fmt: str, data: bytes) -> None:
     robot, space, name, _ = FORMATS[fmt]
-    extra = {"topic": "/joint_states"} if fmt == "mcap" else {}
+    extra = EXTRA.get(fmt, {})
     source = SOURCE.validate_python({"format": fmt, "files": (name,), **extra})
     files = SourceFiles((SourceFile(name, f"d/{name}", data),))
     try:

@@ -89,20 +89,51 @@ def _samples(arr: Any, where: str, display: str, layout: str, n_time: int | None
                      f"source.layout = \"samples_x_channels\" or \"channels_x_samples\"")
 
 
-def read_mat(display: str, name: str, data: bytes, source, channels: Sequence[str], space: str) -> list[RawDemo]:
-    """Every demo of one ``.mat`` file (named ``<file stem>_<k>``, k from 1 as MATLAB counts)."""
+def _load_child(data: bytes, conn) -> None:
     from scipy.io import loadmat
     from scipy.io.matlab import MatReadError
 
+    try:
+        conn.send(("ok", loadmat(io.BytesIO(data), simplify_cells=True)))
+    except (MatReadError, ValueError, TypeError, OSError, EOFError, IndexError, KeyError, OverflowError,
+            MemoryError, UnicodeDecodeError, AttributeError, NotImplementedError) as e:
+        conn.send(("error", f"{type(e).__name__}: {e}"))
+    finally:
+        conn.close()
+
+
+def _load_isolated(data: bytes, display: str) -> dict:
+    """scipy's ``loadmat`` in a forked child: on a corrupt file its C parser can crash the process (found by
+    tests/test_fuzz_readers.py: a segmentation fault), which must be a message about the file instead."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    child = ctx.Process(target=_load_child, args=(data, send), daemon=True)
+    child.start()
+    send.close()
+    try:
+        status, payload = recv.recv()
+    except EOFError:
+        status, payload = "crash", None
+    finally:
+        recv.close()
+        child.join()
+    if status == "ok":
+        return payload
+    if status == "error":
+        raise InputError(f"{display}: not a readable MAT 5 file ({payload})")
+    raise InputError(f"{display}: not a readable MAT 5 file (the MAT parser crashed on it: exit {child.exitcode})")
+
+
+def read_mat(display: str, name: str, data: bytes, source, channels: Sequence[str], space: str) -> list[RawDemo]:
+    """Every demo of one ``.mat`` file (named ``<file stem>_<k>``, k from 1 as MATLAB counts)."""
     from stages.ingest.readers import _select
 
     if data[:8] == HDF5_MAGIC or data[512:520] == HDF5_MAGIC:
         raise InputError(f"{display}: a MAT 7.3 file (HDF5), which this reader does not read; save it as MAT 5 "
                          f"in MATLAB (save(..., '-v7')) or Octave (save -mat7-binary)")
-    try:
-        root = loadmat(io.BytesIO(data), simplify_cells=True)
-    except (MatReadError, ValueError, TypeError, OSError, EOFError) as e:
-        raise InputError(f"{display}: not a readable MAT 5 file ({type(e).__name__}: {e})") from None
+    root = _load_isolated(data, display)
     demos = resolve(root, source.demos, display, "demos")
     times = resolve(root, source.time, display, "time") if source.time else None
     if times is not None and len(times) != len(demos):
