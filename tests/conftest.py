@@ -40,6 +40,27 @@ def run_lfd(tmp_path):
     return run
 
 
+#: LASA's Line drawn by the iiwa on an A4 sheet, small K, one scenario that must succeed: the fast dataset the
+#: end-to-end tests build on (top-level keys go before it).
+LASA_LINE = '''robot = "kuka_iiwa"
+space = "cartesian"
+[source]
+format = "lasa"
+shape = "Line"
+[plane]
+origin = [0.55, 0.0, 0.20]
+x_axis = [0.0, 1.0, 0.0]
+scale = "fit"
+[params.bic_select]
+k_max = 3
+[params.gmm_gmr]
+n_components = 5
+[[scenarios]]
+name = "reproduce"
+expect = "success"
+'''
+
+
 def write_dataset(folder: Path, toml: str, files: dict[str, bytes | str] | None = None) -> Path:
     """A dataset folder with ``dataset.toml`` and the given raw files."""
     folder.mkdir(parents=True, exist_ok=True)

@@ -105,8 +105,9 @@ def test_two_runs_of_one_dataset_wait_for_each_other(tmp_path):
     b = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     ea, eb = a.communicate(timeout=300)[1], b.communicate(timeout=300)[1]
     assert a.returncode == 0 and b.returncode == 0, ea + eb
-    # one computed every stage; the other waited, then found them cached
-    assert ("waiting for it" in ea + eb) or ("cached" in ea and "cached" in eb) or "cached" in ea + eb
+    # one computed every stage; the other waited for it, then found them all cached (without the lock both
+    # would compute, and race for the stage folders)
+    assert "run    " not in ea or "run    " not in eb, ea + eb
     out = tmp_path / "out" / "d"
     assert all((out / s / "manifest.json").exists() for s in ("ingest", "dtw_align", "dmp"))
     assert not [p for p in out.iterdir() if ".tmp-" in p.name or ".old-" in p.name]

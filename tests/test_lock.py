@@ -6,27 +6,11 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from conftest import write_dataset
+from conftest import LASA_LINE, write_dataset
 
 from pipeline.lock import _first_difference
 
-LASA = '''robot = "kuka_iiwa"
-space = "cartesian"
-[source]
-format = "lasa"
-shape = "Line"
-[plane]
-origin = [0.55, 0.0, 0.20]
-x_axis = [0.0, 1.0, 0.0]
-scale = "fit"
-[params.bic_select]
-k_max = 3
-[params.gmm_gmr]
-n_components = 5
-[[scenarios]]
-name = "reproduce"
-expect = "success"
-'''
+LASA = LASA_LINE
 
 
 def test_a_locked_dataset_verifies_and_a_changed_one_names_where(tmp_path, run_lfd):

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import ROOT, write_dataset
+from conftest import LASA_LINE, ROOT, write_dataset
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,7 +18,8 @@ from stages.types import DmpResult, Rollout
 
 
 def _line(p0, p1, duration=2.0, rate=100.0, name="line"):
-    """A straight 2-D drawing with a minimum-jerk profile, as a DMP rollout would carry it."""
+    """A straight move from p0 to p1 (a 2-D drawing, or joint values) with a minimum-jerk profile, as a DMP
+    rollout would carry it."""
     t = np.arange(int(duration * rate) + 1) / rate
     s = t / duration
     h = 10 * s**3 - 15 * s**4 + 6 * s**5
@@ -105,25 +106,7 @@ def test_verdicts_that_must_fail_do():
     assert all(v["met"] for v in out["playback"].verdicts())
 
 
-LASA = '''name = "d"
-robot = "kuka_iiwa"
-space = "cartesian"
-channels = ["x", "y"]
-[source]
-format = "lasa"
-shape = "Line"
-[plane]
-origin = [0.55, 0.0, 0.20]
-x_axis = [0.0, 1.0, 0.0]
-scale = "fit"
-[params.bic_select]
-k_max = 3
-[params.gmm_gmr]
-n_components = 5
-[[scenarios]]
-name = "reproduce"
-expect = "success"
-[[scenarios]]
+LASA = 'name = "d"\nchannels = ["x", "y"]\n' + LASA_LINE + '''[[scenarios]]
 name = "too_fast"
 description = "twenty times faster: beyond the rated axis speeds"
 time_scale = 20.0
@@ -187,16 +170,6 @@ def test_the_shipped_baxter_experiments_meet_every_expectation(tmp_path, run_lfd
         assert all("left_s1" not in (r["widen"] or ()) for r in rows.values())
 
 
-def _joint_move(q0, q1, duration=3.0, rate=100.0, name="move"):
-    """A minimum-jerk joint-space move from q0 to q1 (rad), as a DMP rollout would carry it."""
-    t = np.arange(int(duration * rate) + 1) / rate
-    s = t / duration
-    h = 10 * s**3 - 15 * s**4 + 6 * s**5
-    x = np.asarray(q0) + np.outer(h, np.subtract(q1, q0))
-    v = np.gradient(x, t, axis=0)
-    return Rollout(name, t, x, v, np.gradient(v, t, axis=0), np.inf, x[0], x[-1])
-
-
 def test_baxter_folding_its_forearm_into_its_torso_is_a_self_collision():
     """The torso is checked as convex parts: its hull would cover the shoulders; no part may be skipped."""
     from stages.robots import BAXTER_UNTUCKED
@@ -206,8 +179,8 @@ def test_baxter_folding_its_forearm_into_its_torso_is_a_self_collision():
     into = [0.44, 0.81, -0.36, 2.5, 0.0, 0.0, 0.74]  # elbow fully bent, the forearm across the torso's side
     beside = [0.6, -0.3, -1.19, 1.2, 0.67, 1.03, -0.5]  # the arm out in front, clear of the body
     dmp = DmpResult(channels=joints, units=("rad",) * 7, encoding="rbf",
-                    rollouts=(_joint_move(rest, beside, name="reproduction"), _joint_move(rest, beside, name="out"),
-                              _joint_move(rest, into, name="fold")))
+                    rollouts=(_line(rest, beside, 3.0, name="reproduction"), _line(rest, beside, 3.0, name="out"),
+                              _line(rest, into, 3.0, name="fold")))
     scen = (Scenario(name="out", expect="success"), Scenario(name="fold", expect="failure"))
     _, metrics = playback(dmp, params=PlaybackParams(), scenarios=scen, space="joint", robot="baxter",
                           plane=None, bodies=())
